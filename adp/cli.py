@@ -1,0 +1,48 @@
+"""The ``adp`` command.
+
+Subcommands are registered through the ``adp.commands`` entry-point group (see pyproject.toml):
+each entry names a ``register(subparsers)`` function that adds one subcommand and sets its
+handler as ``func``.  The library's own commands and those of ``actors/``, ``learner/`` and
+``cluster/`` come in the same way, so ``adp/`` never imports those packages.  Register
+functions must be cheap: heavy imports (torch, pybullet) belong inside the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import entry_points
+
+from adp import __version__
+from adp.errors import AdpError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="adp",
+        description="Adaptive Dynamics Planning: planners, BARN simulation, distributed TD3 training.",
+    )
+    parser.add_argument("--version", action="version", version=f"adp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for ep in sorted(entry_points(group="adp.commands"), key=lambda e: e.name):
+        ep.load()(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        rc = args.func(args)
+    except AdpError as exc:
+        print(f"adp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"adp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,2 @@
+/* astar: to be written */
+typedef int adp_placeholder_astar;

@@ -1,0 +1,2 @@
+/* costs: to be written */
+typedef int adp_placeholder_costs;

@@ -1,0 +1,2 @@
+/* planners: to be written */
+typedef int adp_placeholder_planners;

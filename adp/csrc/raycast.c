@@ -1,0 +1,2 @@
+/* raycast: to be written */
+typedef int adp_placeholder_raycast;

@@ -1,0 +1,2 @@
+/* rollout: to be written */
+typedef int adp_placeholder_rollout;

@@ -1,0 +1,2 @@
+/* scangrid: to be written */
+typedef int adp_placeholder_scangrid;

@@ -1,0 +1,2 @@
+/* schedules: to be written */
+typedef int adp_placeholder_schedules;

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# The README's quick start.  `bash scripts/dev.sh main` sets everything up and runs the main job;
+# `bash scripts/dev.sh test` sets everything up and runs the test suite.  Safe to run twice: each
+# step checks what is already there.  Works on a fresh Debian machine with Python 3.11, as root or
+# with sudo.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$PWD
+VENV=$ROOT/.venv
+export ADP_BARN_DIR=${ADP_BARN_DIR:-}
+log() { printf '\033[1m[adp setup]\033[0m %s\n' "$*" >&2; }
+
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
+
+APT_UPDATED=0
+apt_install() {
+    # Install the Debian packages among "$@" that are not installed yet.
+    local missing=()
+    for p in "$@"; do dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p"); done
+    [ ${#missing[@]} -eq 0 ] && return 0
+    command -v apt-get >/dev/null || { log "need Debian packages: ${missing[*]} (no apt-get here)"; exit 1; }
+    if [ $APT_UPDATED = 0 ]; then as_root apt-get update -qq; APT_UPDATED=1; fi
+    log "apt-get install ${missing[*]}"
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+
+pick_python() {
+    for c in "${PYTHON:-}" python3.11 python3; do
+        [ -n "$c" ] || continue
+        if command -v "$c" >/dev/null && "$c" -c 'import sys; sys.exit(sys.version_info < (3, 11))'; then
+            echo "$c"; return 0
+        fi
+    done
+    return 1
+}
+
+setup_python() {
+    local py
+    if ! py=$(pick_python); then
+        apt_install python3 python3-venv python3-dev
+        py=$(pick_python) || { log "no Python >= 3.11 found"; exit 1; }
+    fi
+    # A C compiler and the Python headers build the extension adp._core.
+    command -v cc >/dev/null || apt_install gcc libc6-dev
+    if ! "$py" -c 'import sysconfig, os, sys; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()["include"], "Python.h")))'; then
+        apt_install python3-dev
+    fi
+    if [ ! -x "$VENV/bin/python" ]; then
+        if ! "$py" -m venv "$VENV" 2>/dev/null; then
+            rm -rf "$VENV"; apt_install python3-venv; "$py" -m venv "$VENV"
+        fi
+    fi
+    # Dependencies are reinstalled only when pyproject.toml changed; the extension is rebuilt
+    # every time (a few seconds) so that C edits are never stale.
+    local stamp="$VENV/.adp-deps" want
+    want=$(sha256sum pyproject.toml | cut -d' ' -f1)
+    if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+        log "installing Python packages into .venv (torch is large: about a minute)"
+        "$VENV/bin/python" -m pip install -q --upgrade pip setuptools wheel
+        "$VENV/bin/python" -m pip install -q -e ".[dev]"
+        echo "$want" > "$stamp"
+    fi
+    log "building adp._core"
+    "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e . >/dev/null
+}
+
+cmd_main() {
+    setup_python
+    "$VENV/bin/adp" demo
+}
+
+cmd_test() {
+    setup_python
+    log "lint: ruff"
+    "$VENV/bin/ruff" check adp actors learner cluster tests benchmarks
+    log "types: mypy"
+    "$VENV/bin/mypy"
+    log "tests: pytest"
+    "$VENV/bin/python" -m pytest "$@"
+}
+
+case "${1:-}" in
+    main) shift; cmd_main "$@" ;;
+    test) shift; cmd_test "$@" ;;
+    setup) setup_python ;;
+    *) echo "usage: bash scripts/dev.sh main|test|setup" >&2; exit 2 ;;
+esac

@@ -1,0 +1,24 @@
+"""Shared test fixtures: where the official BARN worlds are, and a generated world directory."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def official_barn_dir() -> Path | None:
+    env = os.environ.get("ADP_BARN_DIR")
+    cand = Path(env) if env else REPO.parent / "shared" / "barn"
+    return cand if (cand / "grid_files").is_dir() else None
+
+
+@pytest.fixture(scope="session")
+def barn_dir() -> Path:
+    d = official_barn_dir()
+    if d is None:
+        pytest.skip("official BARN worlds not found (set ADP_BARN_DIR)")
+    return d
