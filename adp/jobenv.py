@@ -1,0 +1,84 @@
+"""The job context of a process, read from SLURM's environment variables in one place.
+
+Actors and the learner call :meth:`JobContext.from_env` once at start; outside SLURM every
+field is None (restart count 0).  One table (:data:`SLURM_VARIABLES`) maps variables to fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+
+def _int(name: str, text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"environment variable {name}={text!r} is not an integer") from None
+
+
+def _cpus(name: str, text: str) -> int:
+    # SLURM_CPUS_ON_NODE may read "2(x3)" on heterogeneous allocations; the count comes first.
+    return _int(name, text.split("(", 1)[0])
+
+
+@dataclass(frozen=True)
+class JobContext:
+    """Where this process runs: SLURM job, array task, node, CPUs and requeue count."""
+
+    job_id: str | None = None
+    array_job_id: str | None = None
+    array_task_id: int | None = None
+    array_task_count: int | None = None
+    job_name: str | None = None
+    node: str | None = None
+    cpus: int | None = None
+    restart_count: int = 0
+    submit_dir: str | None = None
+    partition: str | None = None
+
+    @property
+    def in_slurm(self) -> bool:
+        return self.job_id is not None
+
+    @property
+    def label(self) -> str:
+        """``<array job>_<task>`` for an array task, the job id otherwise, ``local`` outside SLURM."""
+        if self.array_job_id is not None and self.array_task_id is not None:
+            return f"{self.array_job_id}_{self.array_task_id}"
+        return self.job_id if self.job_id is not None else "local"
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str] | None = None) -> JobContext:
+        """Read the context from ``env`` (default ``os.environ``); bad numbers raise ValueError."""
+        env = os.environ if env is None else env
+        values: dict[str, object] = {}
+        for name, (field, parse) in SLURM_VARIABLES.items():
+            text = env.get(name)
+            # Earlier table rows win: SLURM_CPUS_PER_TASK before SLURM_CPUS_ON_NODE.
+            if text is None or text == "" or field in values:
+                continue
+            values[field] = parse(name, text) if parse else text
+        return cls(**values)  # type: ignore[arg-type]
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain data, e.g. for a heartbeat file."""
+        return dataclasses.asdict(self)
+
+
+SLURM_VARIABLES: dict[str, tuple[str, Callable[[str, str], int] | None]] = {
+    "SLURM_JOB_ID": ("job_id", None),
+    "SLURM_ARRAY_JOB_ID": ("array_job_id", None),
+    "SLURM_ARRAY_TASK_ID": ("array_task_id", _int),
+    "SLURM_ARRAY_TASK_COUNT": ("array_task_count", _int),
+    "SLURM_JOB_NAME": ("job_name", None),
+    "SLURMD_NODENAME": ("node", None),
+    "SLURM_CPUS_PER_TASK": ("cpus", _int),
+    "SLURM_CPUS_ON_NODE": ("cpus", _cpus),
+    "SLURM_RESTART_COUNT": ("restart_count", _int),
+    "SLURM_SUBMIT_DIR": ("submit_dir", None),
+    "SLURM_JOB_PARTITION": ("partition", None),
+}
+"""SLURM variable -> (JobContext field, parser or None for a string), in priority order."""

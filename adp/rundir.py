@@ -1,0 +1,316 @@
+"""The one definition of a run directory's layout; every process gets its paths from here.
+
+::
+
+    <run>/config.yaml                          resolved config, written once (RunDir.create)
+    <run>/transitions/actor-<id>/ep-<n>.mcap   episode files, one folder per actor
+    <run>/transitions/quarantine/              episode files the learner could not read
+    <run>/checkpoints/policy-<v>.pt            published policies
+    <run>/checkpoints/latest.json              pointer to the newest policy
+    <run>/learner/                             the learner's own state, for resume
+    <run>/actors/actor-<id>.json               one heartbeat/status file per actor
+    <run>/metrics/<name>.jsonl                 JSON-lines logs: learner.jsonl, actor-<id>.jsonl
+    <run>/logs/<name>.log                      process stdout/stderr
+    <run>/slurm/<name>.sbatch, jobs.json       rendered scripts and submitted job ids
+    <run>/eval/                                evaluation results of this run's policies
+    <run>/STOP                                 present: every process finishes and exits
+
+Files another process reads are written with :mod:`adp.fileio` (temporary name, then rename);
+listings here skip temporaries.  Ids are zero-padded to three digits (``actor-007``) and
+episode indices and versions to six, so a plain ``ls`` sorts them; parsers accept any width.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from adp.config import (
+    Config,
+    config_hash,
+    config_to_data,
+    dump_config,
+    load_config,
+    validate_config,
+)
+from adp.errors import AdpError
+from adp.fileio import atomic_write_text, is_temp
+
+CONFIG_NAME = "config.yaml"
+EPISODE_SUFFIX = ".mcap"
+CHECKPOINT_SUFFIX = ".pt"
+SUBDIRS = (
+    "transitions",
+    "transitions/quarantine",
+    "checkpoints",
+    "learner",
+    "actors",
+    "metrics",
+    "logs",
+    "slurm",
+    "eval",
+)
+
+_ACTOR_RE = re.compile(r"actor-(\d+)")
+_EPISODE_RE = re.compile(r"ep-(\d+)" + re.escape(EPISODE_SUFFIX))
+_CHECKPOINT_RE = re.compile(r"policy-(\d+)" + re.escape(CHECKPOINT_SUFFIX))
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+class RunDirError(AdpError, ValueError):
+    """A run directory is missing, incomplete, or holds a different configuration."""
+
+
+def _index(value: int, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ValueError(f"{what} must be a non-negative int, got {value!r}")
+    return value
+
+
+def actor_name(actor_id: int) -> str:
+    """``actor-<id>``: the name of an actor's transitions folder, heartbeat and metrics log."""
+    return f"actor-{_index(actor_id, 'actor id'):03d}"
+
+
+def parse_actor_name(name: str) -> int | None:
+    """The id in ``actor-<id>`` (optionally with a suffix such as ``.json``), else None."""
+    match = _ACTOR_RE.fullmatch(name.split(".", 1)[0])
+    return int(match.group(1)) if match else None
+
+
+def parse_episode_name(name: str) -> int | None:
+    """The episode index in ``ep-<n>.mcap``, else None."""
+    match = _EPISODE_RE.fullmatch(name)
+    return int(match.group(1)) if match else None
+
+
+def parse_checkpoint_name(name: str) -> int | None:
+    """The version in ``policy-<v>.pt``, else None."""
+    match = _CHECKPOINT_RE.fullmatch(name)
+    return int(match.group(1)) if match else None
+
+
+def _flat(data: object, prefix: str = "") -> dict[str, object]:
+    if isinstance(data, dict):
+        out: dict[str, object] = {}
+        for key, value in data.items():
+            out.update(_flat(value, f"{prefix}.{key}" if prefix else str(key)))
+        return out
+    return {prefix: data}
+
+
+def config_differences(old: Config, new: Config) -> list[str]:
+    """``key: old -> new`` for every value that differs between two configs."""
+    a, b = _flat(config_to_data(old)), _flat(config_to_data(new))
+    return [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in a if a.get(k) != b.get(k)]
+
+
+class RunDir:
+    """Paths of one run directory.  Constructing one touches nothing; see create() and open()."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._config: Config | None = None
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    @staticmethod
+    def default_path(config: Config) -> Path:
+        """Where a run lives when no directory is given: ``<run.root>/<run.name>``."""
+        return Path(config.run.root) / config.run.name
+
+    # -- creating and opening ------------------------------------------------------------------
+
+    @classmethod
+    def create(cls, path: str | Path, config: Config) -> RunDir:
+        """Make the tree and write config.yaml; reopening with the same config is allowed.
+
+        The config is validated first (ConfigError; nothing is created).  Raises RunDirError if
+        the directory already holds a different configuration: a run's config never changes
+        under its transitions and checkpoints.
+        """
+        config = validate_config(config, f"config of run {path}")
+        run = cls(path)
+        for sub in SUBDIRS:
+            (run.path / sub).mkdir(parents=True, exist_ok=True)
+        digest = config_hash(config)
+        text = (
+            f"# Resolved configuration of this run; config hash {digest}.\n"
+            "# Written once when the run was created; every process of the run reads it.\n"
+            + dump_config(config)
+        )
+        try:
+            atomic_write_text(run.config_path, text, overwrite=False)
+        except FileExistsError:
+            existing = run.load_config()
+            if config_hash(existing) != digest:
+                diff = config_differences(existing, config)
+                shown = "; ".join(diff[:10]) + ("; ..." if len(diff) > 10 else "")
+                raise RunDirError(
+                    f"{run.path}: the run directory already holds a different configuration "
+                    f"({len(diff)} values differ: {shown}); use a new run directory"
+                ) from None
+        run._config = config
+        return run
+
+    @classmethod
+    def open(cls, path: str | Path) -> RunDir:
+        """Open an existing run directory, checking its tree and its config.yaml."""
+        run = cls(path)
+        if not run.path.is_dir():
+            raise RunDirError(f"{run.path}: no such run directory")
+        if not run.config_path.is_file():
+            raise RunDirError(f"{run.path}: not a run directory (no {CONFIG_NAME})")
+        missing = [sub for sub in SUBDIRS if not (run.path / sub).is_dir()]
+        if missing:
+            raise RunDirError(f"{run.path}: incomplete run directory, missing {', '.join(missing)}")
+        run._config = run.load_config()
+        return run
+
+    def load_config(self) -> Config:
+        """Read config.yaml (a ConfigError names the file if it does not validate)."""
+        return load_config(self.config_path)
+
+    @property
+    def config(self) -> Config:
+        """The run's configuration (read once from config.yaml)."""
+        if self._config is None:
+            self._config = self.load_config()
+        return self._config
+
+    # -- fixed paths ---------------------------------------------------------------------------
+
+    @property
+    def config_path(self) -> Path:
+        return self.path / CONFIG_NAME
+
+    @property
+    def stop_path(self) -> Path:
+        """A file whose presence asks every process of the run to finish and exit."""
+        return self.path / "STOP"
+
+    @property
+    def transitions_dir(self) -> Path:
+        return self.path / "transitions"
+
+    @property
+    def quarantine_dir(self) -> Path:
+        return self.transitions_dir / "quarantine"
+
+    @property
+    def checkpoints_dir(self) -> Path:
+        return self.path / "checkpoints"
+
+    @property
+    def latest_pointer_path(self) -> Path:
+        return self.checkpoints_dir / "latest.json"
+
+    @property
+    def learner_state_dir(self) -> Path:
+        return self.path / "learner"
+
+    @property
+    def actors_dir(self) -> Path:
+        return self.path / "actors"
+
+    @property
+    def metrics_dir(self) -> Path:
+        return self.path / "metrics"
+
+    @property
+    def logs_dir(self) -> Path:
+        return self.path / "logs"
+
+    @property
+    def slurm_dir(self) -> Path:
+        return self.path / "slurm"
+
+    @property
+    def slurm_jobs_path(self) -> Path:
+        """JSON record of the submitted SLURM job ids."""
+        return self.slurm_dir / "jobs.json"
+
+    @property
+    def eval_dir(self) -> Path:
+        return self.path / "eval"
+
+    # -- per-process paths ---------------------------------------------------------------------
+
+    def actor_transitions_dir(self, actor_id: int) -> Path:
+        return self.transitions_dir / actor_name(actor_id)
+
+    def ensure_actor_dir(self, actor_id: int) -> Path:
+        """Create (if needed) and return an actor's transitions folder."""
+        folder = self.actor_transitions_dir(actor_id)
+        folder.mkdir(exist_ok=True)
+        return folder
+
+    def episode_path(self, actor_id: int, episode_index: int) -> Path:
+        name = f"ep-{_index(episode_index, 'episode index'):06d}{EPISODE_SUFFIX}"
+        return self.actor_transitions_dir(actor_id) / name
+
+    def quarantine_path(self, episode: Path) -> Path:
+        """Where a bad episode file goes: ``quarantine/actor-<id>-ep-<n>.mcap``."""
+        return self.quarantine_dir / f"{episode.parent.name}-{episode.name}"
+
+    def heartbeat_path(self, actor_id: int) -> Path:
+        return self.actors_dir / f"{actor_name(actor_id)}.json"
+
+    def checkpoint_path(self, version: int) -> Path:
+        return (
+            self.checkpoints_dir
+            / f"policy-{_index(version, 'policy version'):06d}{CHECKPOINT_SUFFIX}"
+        )
+
+    def metrics_path(self, name: str) -> Path:
+        """``metrics/<name>.jsonl``; name such as ``learner`` or ``actor_name(3)``."""
+        return self.metrics_dir / f"{_checked_name(name)}.jsonl"
+
+    def log_path(self, name: str) -> Path:
+        return self.logs_dir / f"{_checked_name(name)}.log"
+
+    def slurm_script_path(self, name: str) -> Path:
+        return self.slurm_dir / f"{_checked_name(name)}.sbatch"
+
+    # -- listings (temporaries skipped) --------------------------------------------------------
+
+    def ready_episodes(self) -> list[tuple[int, int, Path]]:
+        """Complete episode files as (actor id, episode index, path), sorted."""
+        found = []
+        if not self.transitions_dir.is_dir():
+            return []
+        for folder in self.transitions_dir.iterdir():
+            actor_id = parse_actor_name(folder.name)
+            if actor_id is None or not folder.is_dir():
+                continue
+            for entry in folder.iterdir():
+                index = parse_episode_name(entry.name)
+                if index is not None and not is_temp(entry):
+                    found.append((actor_id, index, entry))
+        return sorted(found)
+
+    def checkpoint_versions(self) -> list[int]:
+        """Versions of the complete checkpoint files, ascending."""
+        if not self.checkpoints_dir.is_dir():
+            return []
+        versions = (parse_checkpoint_name(p.name) for p in self.checkpoints_dir.iterdir())
+        return sorted(v for v in versions if v is not None)
+
+    def heartbeat_ids(self) -> list[int]:
+        """Ids of the actors that have written a heartbeat file."""
+        if not self.actors_dir.is_dir():
+            return []
+        ids = (
+            parse_actor_name(p.name)
+            for p in self.actors_dir.iterdir()
+            if p.suffix == ".json" and not is_temp(p)
+        )
+        return sorted(i for i in ids if i is not None)
+
+
+def _checked_name(name: str) -> str:
+    # These names become file names: refuse separators and leading dots (temporaries).
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise ValueError(f"file name part must match {_NAME_RE.pattern}, got {name!r}")
+    return name

@@ -1,0 +1,63 @@
+"""JobContext: the one map from SLURM_* environment variables to a process's job context."""
+
+from __future__ import annotations
+
+import pytest
+
+from adp.jobenv import JobContext
+
+
+def test_outside_slurm() -> None:
+    ctx = JobContext.from_env({"HOME": "/root", "PATH": "/bin"})
+    assert not ctx.in_slurm and ctx.label == "local"
+    assert ctx.job_id is None and ctx.cpus is None and ctx.restart_count == 0
+
+
+def test_array_task() -> None:
+    env = {
+        "SLURM_JOB_ID": "1043",
+        "SLURM_ARRAY_JOB_ID": "1000",
+        "SLURM_ARRAY_TASK_ID": "43",
+        "SLURM_ARRAY_TASK_COUNT": "75",
+        "SLURM_JOB_NAME": "barn-actors",
+        "SLURMD_NODENAME": "node07",
+        "SLURM_CPUS_PER_TASK": "2",
+        "SLURM_CPUS_ON_NODE": "64",
+        "SLURM_RESTART_COUNT": "3",
+        "SLURM_SUBMIT_DIR": "/home/u/adp",
+        "SLURM_JOB_PARTITION": "cpu",
+    }
+    ctx = JobContext.from_env(env)
+    assert ctx == JobContext(
+        job_id="1043",
+        array_job_id="1000",
+        array_task_id=43,
+        array_task_count=75,
+        job_name="barn-actors",
+        node="node07",
+        cpus=2,  # per task wins over the whole node
+        restart_count=3,
+        submit_dir="/home/u/adp",
+        partition="cpu",
+    )
+    assert ctx.in_slurm and ctx.label == "1000_43"
+    assert ctx.as_dict()["array_task_id"] == 43
+
+
+def test_plain_job_cpus_from_node() -> None:
+    ctx = JobContext.from_env(
+        {"SLURM_JOB_ID": "7", "SLURM_CPUS_ON_NODE": "2(x3)", "SLURM_CPUS_PER_TASK": ""}
+    )
+    assert ctx.label == "7" and ctx.cpus == 2 and ctx.array_task_id is None
+
+
+def test_bad_number_names_the_variable() -> None:
+    with pytest.raises(ValueError, match=r"SLURM_ARRAY_TASK_ID='x'"):
+        JobContext.from_env({"SLURM_JOB_ID": "1", "SLURM_ARRAY_TASK_ID": "x"})
+
+
+def test_reads_os_environ_by_default(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SLURM_JOB_ID", "99")
+    monkeypatch.setenv("SLURM_RESTART_COUNT", "1")
+    ctx = JobContext.from_env()
+    assert ctx.job_id == "99" and ctx.restart_count == 1
