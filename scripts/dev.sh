@@ -62,6 +62,8 @@ setup_python() {
     fi
     log "building adp._core"
     "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e . >/dev/null
+    # A stale adp.egg-info at the root would shadow the installed entry points.
+    rm -rf "$ROOT/adp.egg-info"
 }
 
 cmd_main() {

@@ -1,0 +1,197 @@
+"""The paper's aggregation protocol: from run records to one number per method, speed and metric.
+
+Per world (for one method at one max speed) the runs are ranked by score; with n runs the
+``n // 4`` best and ``n // 4`` worst are dropped (the paper's 20 runs: 5 and 5) and the rest
+are averaged, a failed run counting :data:`FAILED_RUN_TIME_S` in the time.  The world means
+are then averaged over worlds, every world weighing the same.  (REFERENCE "BARN benchmark",
+paper Sec. IV "Evaluation Metrics".)
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from adp.evaluation.records import ResultsWarning, RunKey, RunRecord
+
+FAILED_RUN_TIME_S = 50.0
+"""Time a failed run (collision or timeout) counts in the average time."""
+
+WorldKey = tuple[str, int]
+"""(world_dir, world_id)."""
+
+CellKey = tuple[str, float]
+"""(method, max_speed)."""
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Means over runs (or over worlds); rates are fractions in [0, 1]."""
+
+    success: float
+    time_s: float
+    score: float
+    collision: float
+    timeout: float
+
+
+@dataclass(frozen=True)
+class WorldSummary:
+    """One world, one method, one speed: the trimmed means."""
+
+    world: WorldKey
+    n_runs: int
+    n_kept: int
+    metrics: Metrics
+
+
+@dataclass(frozen=True)
+class CellSummary:
+    """One method at one speed, averaged over its worlds."""
+
+    method: str
+    max_speed: float
+    worlds: tuple[WorldSummary, ...]
+    metrics: Metrics
+
+    @property
+    def n_worlds(self) -> int:
+        return len(self.worlds)
+
+    @property
+    def runs_per_world(self) -> tuple[int, int]:
+        """(fewest, most) runs in one world."""
+        counts = [w.n_runs for w in self.worlds]
+        return min(counts), max(counts)
+
+    @property
+    def world_keys(self) -> frozenset[WorldKey]:
+        return frozenset(w.world for w in self.worlds)
+
+
+def trim_count(n_runs: int) -> int:
+    """How many runs are dropped from EACH end of a world's ranking: ``n_runs // 4``."""
+    if n_runs < 0:
+        raise ValueError(f"trim_count: n_runs must be >= 0, got {n_runs}")
+    return n_runs // 4
+
+
+def effective_time(record: RunRecord) -> float:
+    """The run's time as averaged: its traversal time if it succeeded, else 50 s."""
+    return record.time_s if record.success else FAILED_RUN_TIME_S
+
+
+def _rank_key(r: RunRecord) -> tuple[float, float, int]:
+    # Worst first: lower score, then (equal scores, e.g. successes faster than 2*OT) the
+    # longer time.  The seed only makes the order of true ties (say a collision and a
+    # timeout, both score 0 and 50 s) deterministic.
+    return (r.score, -effective_time(r), r.seed)
+
+
+def kept_runs(runs: Sequence[RunRecord]) -> list[RunRecord]:
+    """The runs that survive trimming, worst first."""
+    k = trim_count(len(runs))
+    ranked = sorted(runs, key=_rank_key)
+    return ranked[k : len(ranked) - k]
+
+
+def _mean_metrics(items: Sequence[Metrics]) -> Metrics:
+    n = len(items)
+    return Metrics(
+        success=sum(m.success for m in items) / n,
+        time_s=sum(m.time_s for m in items) / n,
+        score=sum(m.score for m in items) / n,
+        collision=sum(m.collision for m in items) / n,
+        timeout=sum(m.timeout for m in items) / n,
+    )
+
+
+def summarize_world(runs: Sequence[RunRecord]) -> WorldSummary:
+    """Trimmed means of the runs of one world (one method, one speed)."""
+    if not runs:
+        raise ValueError("summarize_world: no runs")
+    first = runs[0]
+    cells = {(r.method, r.max_speed, r.world_dir, r.world_id) for r in runs}
+    if len(cells) != 1:
+        raise ValueError(
+            f"summarize_world: runs of several method/speed/world cells: {sorted(cells)}"
+        )
+    kept = kept_runs(runs)
+    per_run = [
+        Metrics(
+            success=float(r.success),
+            time_s=effective_time(r),
+            score=r.score,
+            collision=float(r.collision),
+            timeout=float(r.timeout),
+        )
+        for r in kept
+    ]
+    return WorldSummary(
+        world=(first.world_dir, first.world_id),
+        n_runs=len(runs),
+        n_kept=len(kept),
+        metrics=_mean_metrics(per_run),
+    )
+
+
+def drop_duplicates(records: Iterable[RunRecord]) -> list[RunRecord]:
+    """The records with each run key once (the first one kept); warns about the others.
+
+    Duplicates appear when two runners wrote the same run, or a file was given twice; counting
+    them would weigh those runs twice.
+    """
+    seen: set[RunKey] = set()
+    out: list[RunRecord] = []
+    dropped: Counter[str] = Counter()
+    for r in records:
+        key = r.key()
+        if key in seen:
+            dropped[r.method] += 1
+            continue
+        seen.add(key)
+        out.append(r)
+    if dropped:
+        detail = ", ".join(f"{m}: {n}" for m, n in sorted(dropped.items()))
+        warnings.warn(
+            f"ignored {sum(dropped.values())} duplicate runs (same method, world, speed, seed "
+            f"and policy; the first one is kept) -- {detail}",
+            ResultsWarning,
+            stacklevel=2,
+        )
+    return out
+
+
+def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
+    """Per (method, max speed): the mean over worlds of the trimmed world means.
+
+    Expects records without duplicates (see :func:`drop_duplicates`).  Warns when one cell
+    mixes runs of several policies (the table would average different models).
+    """
+    by_world: dict[CellKey, dict[WorldKey, list[RunRecord]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    policies: dict[CellKey, set[tuple[str | None, int | None]]] = defaultdict(set)
+    for r in records:
+        cell = (r.method, r.max_speed)
+        by_world[cell][(r.world_dir, r.world_id)].append(r)
+        policies[cell].add((r.policy_path, r.policy_version))
+    out: dict[CellKey, CellSummary] = {}
+    for cell, worlds in sorted(by_world.items()):
+        if len(policies[cell]) > 1:
+            listed = ", ".join(f"{p}@{v}" for p, v in sorted(policies[cell], key=str))
+            warnings.warn(
+                f"{cell[0]} at {cell[1]} m/s mixes runs of {len(policies[cell])} policies: {listed}",
+                ResultsWarning,
+                stacklevel=2,
+            )
+        summaries = tuple(summarize_world(runs) for _, runs in sorted(worlds.items()))
+        out[cell] = CellSummary(
+            method=cell[0],
+            max_speed=cell[1],
+            worlds=summaries,
+            metrics=_mean_metrics([w.metrics for w in summaries]),
+        )
+    return out

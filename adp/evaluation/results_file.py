@@ -1,0 +1,183 @@
+"""Results files: JSON Lines of evaluation records, appended so that a killed run loses little.
+
+Owns the on-disk rules of ``results/eval/*.jsonl``:
+
+- :class:`ResultsWriter` appends one record as one line through a single ``O_APPEND`` file
+  descriptor, under an exclusive ``flock``, and ``fsync``\\ s it before returning.  A killed
+  evaluation therefore loses at most the runs in flight.  If a previous writer died in the
+  middle of a line, the writer first truncates that partial tail (with a warning), so a
+  half-written line never glues onto a good one.
+- :func:`read_records` returns every record; a truncated last line (no final newline) is
+  ignored with a :class:`ResultsWarning`, any other bad line is a :class:`ResultsError` naming
+  the file, the line number and the field.
+- :func:`recorded_keys` gives the runner the set of runs already done, to skip them on resume.
+
+Concurrency: several worker processes on one machine may each open a :class:`ResultsWriter`
+on the same file (each its own, opened after any fork: a writer refuses to be used from a
+process other than the one that opened it); the ``flock`` serialises their appends and the
+tail repair.  On network
+file systems where ``flock`` is unreliable, send records to one writer process instead (e.g.
+the runner's parent collects results from its workers and is the only one that appends).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import threading
+import warnings
+from pathlib import Path
+from types import TracebackType
+
+from adp.evaluation.records import ResultsError, ResultsWarning, RunKey, RunRecord
+from adp.fileio import fsync_dir
+
+_TAIL_CHUNK = 4096
+
+
+def read_records(path: str | os.PathLike[str]) -> list[RunRecord]:
+    """All records of a results file, in file order.
+
+    A missing file or a directory is a :class:`ResultsError`; an empty file gives ``[]``.
+    Blank lines are skipped.  A last line without its newline is the trace of an interrupted
+    write: it is ignored with a :class:`ResultsWarning` (the next :class:`ResultsWriter`
+    removes it).
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except FileNotFoundError:
+        raise ResultsError(f"{p}: no such results file") from None
+    except IsADirectoryError:
+        raise ResultsError(f"{p}: is a directory, expected a .jsonl results file") from None
+    except OSError as exc:
+        raise ResultsError(f"{p}: cannot read ({exc.strerror})") from None
+    lines = data.split(b"\n")
+    tail = lines.pop()  # b"" when the file ends with a newline
+    if tail:
+        warnings.warn(
+            f"{p}:{len(lines) + 1}: ignoring a truncated last line ({len(tail)} bytes, "
+            "an interrupted write)",
+            ResultsWarning,
+            stacklevel=2,
+        )
+    records = []
+    for lineno, raw in enumerate(lines, start=1):
+        if not raw.strip():
+            continue
+        source = f"{p}:{lineno}"
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ResultsError(f"{source}: not valid UTF-8") from None
+        records.append(RunRecord.from_json(text, source=source))
+    return records
+
+
+def recorded_keys(path: str | os.PathLike[str]) -> set[RunKey]:
+    """Keys of the runs already in ``path`` (an empty set if the file does not exist yet)."""
+    if not Path(path).exists():
+        return set()
+    return {r.key() for r in read_records(path)}
+
+
+class ResultsWriter:
+    """Appends records to a results file, one fsync'd line each; a context manager.
+
+    Threads of one process may share a writer; other processes open their own (see the module
+    docstring).  The parent directory is created if needed.
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self._lock = threading.Lock()
+        # flock belongs to the open file description, which a forked child shares with its
+        # parent: the lock would not separate them, so each process must open its own writer.
+        self._pid = os.getpid()
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            created = not self.path.exists()
+            # O_RDWR, not O_WRONLY: the tail repair reads the last bytes with pread.
+            self._fd: int | None = os.open(
+                self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_CLOEXEC, 0o644
+            )
+            if created:
+                fsync_dir(self.path.parent)  # the new file's directory entry survives a crash
+        except OSError as exc:
+            raise ResultsError(f"{self.path}: cannot open for appending ({exc.strerror})") from None
+
+    def append(self, record: RunRecord) -> None:
+        """Write ``record`` as one line and fsync it."""
+        if not isinstance(record, RunRecord):
+            raise TypeError(
+                f"ResultsWriter.append: expected a RunRecord, got {type(record).__name__}"
+            )
+        line = (record.to_json() + "\n").encode("utf-8")
+        with self._lock:
+            fd = self._require_open()
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                try:
+                    self._repair_tail(fd)
+                    view = memoryview(line)
+                    while view:  # a short write is rare but legal; the lock keeps the line whole
+                        view = view[os.write(fd, view) :]
+                    os.fsync(fd)
+                finally:
+                    fcntl.flock(fd, fcntl.LOCK_UN)
+            except OSError as exc:
+                # A half-written line left here is removed by the next append's tail repair.
+                raise ResultsError(f"{self.path}: cannot append ({exc.strerror})") from None
+
+    def close(self) -> None:
+        with self._lock:
+            if self._fd is not None:
+                os.close(self._fd)
+                self._fd = None
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def _require_open(self) -> int:
+        if self._fd is None:
+            raise ValueError(f"ResultsWriter({self.path}): already closed")
+        if os.getpid() != self._pid:
+            raise RuntimeError(
+                f"ResultsWriter({self.path}) was opened in process {self._pid} and used in "
+                f"process {os.getpid()}; open one writer per process (after fork)"
+            )
+        return self._fd
+
+    def _repair_tail(self, fd: int) -> None:
+        """Truncate a partial last line left by a writer that died mid-write (lock held)."""
+        size = os.fstat(fd).st_size
+        if size == 0 or os.pread(fd, 1, size - 1) == b"\n":
+            return
+        keep = _end_of_last_line(fd, size)
+        os.ftruncate(fd, keep)
+        warnings.warn(
+            f"{self.path}: removed a truncated last line ({size - keep} bytes) before appending",
+            ResultsWarning,
+            stacklevel=3,
+        )
+
+
+def _end_of_last_line(fd: int, size: int) -> int:
+    """Offset just past the last newline before ``size`` (0 if there is none)."""
+    end = size
+    while end > 0:
+        start = max(0, end - _TAIL_CHUNK)
+        chunk = os.pread(fd, end - start, start)
+        i = chunk.rfind(b"\n")
+        if i >= 0:
+            return start + i + 1
+        end = start
+    return 0
