@@ -41,7 +41,9 @@ SIDE_WALL_Y = (0.225, 5.025)
 def obstacle_centres(grid: np.ndarray) -> np.ndarray:
     """Centres (n, 2) of the obstacle cylinders of a 30x30 occupancy grid (1 = obstacle)."""
     rows, cols = np.nonzero(np.asarray(grid) == 1)
-    return np.stack([OBSTACLE_X0 + CELL * rows, OBSTACLE_Y0 + CELL * cols], axis=1).astype(np.float64)
+    return np.stack([OBSTACLE_X0 + CELL * rows, OBSTACLE_Y0 + CELL * cols], axis=1).astype(
+        np.float64
+    )
 
 
 def wall_centres() -> np.ndarray:
@@ -50,7 +52,8 @@ def wall_centres() -> np.ndarray:
     ny = int(round((SIDE_WALL_Y[1] - SIDE_WALL_Y[0]) / CELL)) + 1
     back = np.stack([BACK_WALL_X[0] + CELL * np.arange(nx), np.full(nx, BACK_WALL_Y)], axis=1)
     sides = [
-        np.stack([np.full(ny, x), SIDE_WALL_Y[0] + CELL * np.arange(ny)], axis=1) for x in SIDE_WALL_X
+        np.stack([np.full(ny, x), SIDE_WALL_Y[0] + CELL * np.arange(ny)], axis=1)
+        for x in SIDE_WALL_X
     ]
     return np.concatenate([back, *sides]).astype(np.float64)
 

@@ -1,0 +1,166 @@
+"""The project's own generator of BARN-style worlds, following the published recipe.
+
+Recipe (REFERENCE "BARN benchmark"): a 30x30 cellular automaton, initial fill 0.15, 0.20,
+0.25 or 0.30, smoothed 2, 3 or 4 times (a cell fills with >= 5 filled neighbours of 8 and
+clears with <= 1; synchronous updates; cells outside the grid count as empty); rows 0 and 29
+are the side walls.  The path is planned as in the official files: obstacles dilated by 2
+cells (square), a start cell drawn among the free cells of column 0 and a goal cell among the
+free cells of column 29, A* (adp.planning.global_planner, diagonal steps may cut corners, as
+the official paths do), and the first cell repeated.  Worlds without a path are redrawn.
+
+World i of a set of N uses parameter pair (i * 12) // N in the order fill-major, smoothing
+minor -- for N = 300 that is 25 consecutive worlds per pair, as the official ordering of the
+worlds suggests (their obstacle density rises in blocks of 25).  Each world draws from its own
+stream seeded by (seed, i), so world i of two sets with the same seed is the same world when
+its parameter pair is the same.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from adp.errors import WorldError
+from adp.planning.global_planner import inflate, plan
+from adp.worlds import geometry
+from adp.worlds.layout import write_world
+from adp.worlds.metrics import world_metrics
+
+FILL_LEVELS = (0.15, 0.20, 0.25, 0.30)
+SMOOTHING_LEVELS = (2, 3, 4)
+FILL_NEIGHBOURS = 5
+CLEAR_NEIGHBOURS = 1
+DILATION_CELLS = 2
+MAX_ATTEMPTS = 100_000
+"""Grids drawn for one world before giving up; at fill 0.30 about one grid in 300-1000 is
+solvable (the official set's densest worlds are the lucky sparse draws), at 0.15 nearly all."""
+
+
+@dataclass(frozen=True)
+class GeneratedWorld:
+    grid: np.ndarray
+    """(30, 30) uint8, 1 = obstacle."""
+    path: np.ndarray
+    """(n, 2) int64 (row, col), first cell repeated as in the official files."""
+    fill: float
+    smoothing: int
+    attempts: int
+
+
+def parameter_pair(i: int, count: int) -> tuple[float, int]:
+    """(fill, smoothing iterations) of world i of a set of `count`."""
+    k = (i * len(FILL_LEVELS) * len(SMOOTHING_LEVELS)) // count
+    return FILL_LEVELS[k // len(SMOOTHING_LEVELS)], SMOOTHING_LEVELS[k % len(SMOOTHING_LEVELS)]
+
+
+def _walls(grid: np.ndarray) -> None:
+    grid[0, :] = 1
+    grid[-1, :] = 1
+
+
+def neighbour_counts(grid: np.ndarray) -> np.ndarray:
+    """Filled neighbours (of 8) of every cell; outside the grid counts as empty."""
+    p = np.pad(grid.astype(np.int32), 1)
+    rows, cols = grid.shape
+    total = np.zeros((rows, cols), dtype=np.int32)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                total += p[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    return total
+
+
+def cellular_automaton(rng: np.random.Generator, fill: float, smoothing: int) -> np.ndarray:
+    """One 30x30 grid of the recipe (walls included), before any path check."""
+    grid = (rng.random(geometry.GRID_SHAPE) < fill).astype(np.uint8)
+    _walls(grid)
+    for _ in range(smoothing):
+        n = neighbour_counts(grid)
+        grid = np.where(n >= FILL_NEIGHBOURS, 1, np.where(n <= CLEAR_NEIGHBOURS, 0, grid))
+        grid = grid.astype(np.uint8)
+        _walls(grid)
+    return grid
+
+
+def dilated(grid: np.ndarray) -> np.ndarray:
+    """The configuration space the official paths are planned in (square dilation by 2)."""
+    return inflate(np.ascontiguousarray(grid, dtype=np.uint8), DILATION_CELLS, "square")
+
+
+def plan_path(grid: np.ndarray, start_row: int, goal_row: int) -> np.ndarray | None:
+    """The official-form path from (start_row, 0) to (goal_row, 29) on the dilated grid, first
+    cell repeated; None when either end is blocked or they are not connected."""
+    c = dilated(grid)
+    last = geometry.GRID_SHAPE[1] - 1
+    if c[start_row, 0] or c[goal_row, last]:
+        return None
+    cells = plan(c, (start_row, 0), (goal_row, last), corner_cutting=True)
+    return None if cells is None else np.concatenate([cells[:1], cells])
+
+
+def reachable(free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """Cells of `free` 8-connected to the boolean mask `seeds` (corner cutting allowed, as in
+    the path search)."""
+    reach = seeds & free
+    rows, cols = free.shape
+    while True:
+        p = np.pad(reach, 1)
+        grown = reach.copy()
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                grown |= p[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        grown &= free
+        if np.array_equal(grown, reach):
+            return reach
+        reach = grown
+
+
+def generate_world(seed: int, i: int, count: int) -> GeneratedWorld:
+    """World i of the set (count, seed).
+
+    A grid is kept when some free cell of column 0 connects to some free cell of column 29 in
+    the dilated grid; the goal is then drawn among the column-29 cells reachable from column 0
+    and the start among the column-0 cells reachable from that goal, so that the drawn pair
+    always has a path.  (Drawing both ends blindly and redrawing the grid on failure would
+    make the densest pair, fill 0.30, need tens of thousands of grids per world.)"""
+    fill, smoothing = parameter_pair(i, count)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, i]))
+    last = geometry.GRID_SHAPE[1] - 1
+    left = np.zeros(geometry.GRID_SHAPE, dtype=bool)
+    left[:, 0] = True
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        grid = cellular_automaton(rng, fill, smoothing)
+        free = dilated(grid) == 0
+        if not free.any(axis=0).all():  # a column without a free cell: cheap rejection
+            continue
+        goals = np.flatnonzero(reachable(free, left)[:, last])
+        if len(goals) == 0:
+            continue
+        goal = int(rng.choice(goals))
+        seed_goal = np.zeros_like(left)
+        seed_goal[goal, last] = True
+        starts = np.flatnonzero(reachable(free, seed_goal)[:, 0])
+        path = plan_path(grid, int(rng.choice(starts)), goal)
+        if path is None:  # cannot happen: the flood fill and A* share the connectivity
+            raise AssertionError(f"world {i}: connected ends without an A* path")
+        return GeneratedWorld(grid, path, fill, smoothing, attempt)
+    raise WorldError(
+        f"world {i} (fill {fill}, smoothing {smoothing}): no solvable grid in "
+        f"{MAX_ATTEMPTS} attempts"
+    )
+
+
+def generate_set(out: str | os.PathLike[str], count: int, seed: int) -> list[GeneratedWorld]:
+    """Write `count` worlds (ids 0..count-1) into `out` in the official layout, with path and
+    metrics files (the metrics adp.worlds.metrics computes; the others NaN)."""
+    if count < 1:
+        raise WorldError(f"world count must be >= 1, got {count}")
+    worlds = []
+    for i in range(count):
+        w = generate_world(seed, i, count)
+        write_world(Path(out), i, w.grid, w.path, world_metrics(w.grid, w.path))
+        worlds.append(w)
+    return worlds
