@@ -1,0 +1,44 @@
+"""Collision of the robot: pybullet contacts (the truth) and a cheap geometric pre-check.
+
+A collision is any contact between the robot and a body other than the ground.  pybullet fills
+its contact list during stepSimulation, so `touching` reports the contacts of the last physics
+step.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
+and wheels) against the cylinder circles; it is conservative by at most the wheel corners and
+is meant for quick screening, e.g. of start poses, not as the episode's verdict.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+
+from adp.sim.jackal import OUTLINE_HALF
+from adp.worlds import geometry
+
+
+def touching(client: int, robot: int, ground: int) -> bool:
+    """True if the robot touched any body but `ground` in the last physics step."""
+    for c in p.getContactPoints(bodyA=robot, physicsClientId=client):
+        if c[2] != ground:
+            return True
+    return False
+
+
+def outline_hits(
+    pose: tuple[float, float, float],
+    centres: np.ndarray,
+    radius: float = geometry.CYLINDER_RADIUS,
+    half: tuple[float, float] = OUTLINE_HALF,
+) -> bool:
+    """True if the robot's rectangle outline at pose (x, y, yaw) meets any circle."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    x, y, yaw = pose
+    cs, sn = math.cos(yaw), math.sin(yaw)
+    dx, dy = c[:, 0] - x, c[:, 1] - y
+    # circle centres in the robot frame, then the distance to the rectangle
+    lx = np.abs(cs * dx + sn * dy) - half[0]
+    ly = np.abs(-sn * dx + cs * dy) - half[1]
+    d2 = np.maximum(lx, 0.0) ** 2 + np.maximum(ly, 0.0) ** 2
+    return bool((d2 <= radius * radius).any())

@@ -1,0 +1,86 @@
+"""The simulated Clearpath Jackal: its URDF, dimensions, laser mount, and how its wheels move it.
+
+Dimensions are the published ones (REFERENCE "Clearpath Jackal"); the URDF beside this file holds
+the same numbers.  How the chassis is moved, and why: Bullet's multibody contact friction works
+in world-aligned pyramid directions, so a four-wheel skid-steer turning on it gets a yaw rate
+that depends on its heading and oscillates (measured here, 100 Hz, mu = 1: commanded 2 rad/s in
+place gave 0.7-1.1 rad/s on average with +-0.5 rad/s swings; anisotropic lateral friction only
+moved the bias).  So the wheels are velocity-controlled joints with frictionless ground contact
+(they carry the chassis), and the chassis gets, before every physics step, the planar twist that
+the skid-steer kinematics assign to the measured wheel speeds: v = R (wl + wr) / 2,
+w = R (wr - wl) / (multiplier * track) -- the relation the ROS controller inverts.  pybullet
+still integrates the motion and resolves gravity, ground support and every contact.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pybullet as p
+
+from adp.sim.drive import TRACK, WHEEL_RADIUS, WHEEL_SEPARATION_MULTIPLIER
+
+URDF_PATH = Path(__file__).with_name("jackal.urdf")
+BASE_Z = 0.1556
+"""Height of the base frame (chassis box centre) when the wheels rest on the ground, plus 0.1 mm."""
+WHEEL_JOINTS = (0, 1, 2, 3)
+"""Joint indices in URDF order: front left, front right, rear left, rear right."""
+LEFT = (0, 2)
+RIGHT = (1, 3)
+WHEEL_MAX_TORQUE = 20.0
+"""Torque limit of each wheel's velocity motor (N m)."""
+OUTLINE_HALF = (0.229, 0.2078)
+"""Half extents (x, y) of the robot's outline seen from above: wheels reach 0.131 + 0.098 m
+forwards and 0.18780 + 0.020 m sideways, beyond the 0.21 x 0.155 chassis."""
+LASER_OFFSET_X = -0.065
+"""The laser sits this far ahead of the base centre (negative: behind)."""
+LASER_Z = 0.3
+"""Height of the laser plane above the ground (m); hits the 1 m cylinders, clears the chassis."""
+
+
+def load(client: int) -> int:
+    """Load the Jackal into `client` at the origin; return its body id."""
+    body = int(
+        p.loadURDF(
+            str(URDF_PATH),
+            [0.0, 0.0, BASE_Z],
+            flags=p.URDF_USE_INERTIA_FROM_FILE,
+            physicsClientId=client,
+        )
+    )
+    for j in WHEEL_JOINTS:
+        # Frictionless ground contact: the chassis twist comes from the wheel kinematics (above).
+        p.changeDynamics(body, j, lateralFriction=0.0, physicsClientId=client)
+    # no velocity damping: pybullet's default 0.04 would bleed ~0.2 % of the speed each second
+    p.changeDynamics(
+        body, -1, lateralFriction=0.5, linearDamping=0.0, angularDamping=0.0, physicsClientId=client
+    )
+    return body
+
+
+def body_twist(wheel_left: float, wheel_right: float) -> tuple[float, float]:
+    """Chassis (v, w) of the skid-steer for left/right wheel speeds (rad/s)."""
+    v = WHEEL_RADIUS * (wheel_left + wheel_right) / 2.0
+    w = WHEEL_RADIUS * (wheel_right - wheel_left) / (WHEEL_SEPARATION_MULTIPLIER * TRACK)
+    return v, w
+
+
+def drive_step(client: int, body: int, left: float, right: float, yaw: float) -> None:
+    """Send wheel targets (rad/s) and impose the chassis twist of the measured wheel speeds."""
+    p.setJointMotorControlArray(
+        body,
+        WHEEL_JOINTS,
+        p.VELOCITY_CONTROL,
+        targetVelocities=[left, right, left, right],
+        forces=[WHEEL_MAX_TORQUE] * 4,
+        physicsClientId=client,
+    )
+    states = p.getJointStates(body, WHEEL_JOINTS, physicsClientId=client)
+    wl = 0.5 * (states[LEFT[0]][1] + states[LEFT[1]][1])
+    wr = 0.5 * (states[RIGHT[0]][1] + states[RIGHT[1]][1])
+    v, w = body_twist(wl, wr)
+    (_, _, vz), _ = p.getBaseVelocity(body, physicsClientId=client)
+    p.resetBaseVelocity(
+        body, [v * math.cos(yaw), v * math.sin(yaw), vz], [0.0, 0.0, w], physicsClientId=client
+    )

@@ -1,0 +1,167 @@
+"""The C ray caster (adp._core.RayIndex) against its numpy twin and hand-computed cases."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from adp._core import RayIndex
+from adp.sim import world
+from adp.sim.laser import ANGLES, RANGE_MAX, cast_reference
+from adp.worlds import geometry
+from adp.worlds.layout import load_world as read_world
+
+
+def cast(ix: RayIndex, x: float, y: float, heading: float, angles: np.ndarray, rmax: float = 30.0):
+    out = np.empty(len(angles))
+    ix.cast(x, y, heading, np.ascontiguousarray(angles, dtype=np.float64), out, rmax)
+    return out
+
+
+def test_single_circle_by_hand() -> None:
+    ix = RayIndex(np.array([[1.0, 0.0]]), 0.5)
+    a = np.array([0.0, 0.4, math.pi / 2, math.pi])
+    d = cast(ix, 0.0, 0.0, 0.0, a)
+    assert d[0] == pytest.approx(0.5, abs=1e-12)
+    assert d[1] == pytest.approx(math.cos(0.4) - math.sqrt(0.25 - math.sin(0.4) ** 2), abs=1e-12)
+    assert np.isinf(d[2]) and np.isinf(d[3])
+    # heading is added to every angle
+    assert cast(ix, 0.0, 0.0, -0.4, np.array([0.8]))[0] == pytest.approx(d[1], abs=1e-12)
+
+
+def test_origin_inside_circle_gives_zero_and_max_range_cuts() -> None:
+    ix = RayIndex(np.array([[0.0, 0.0], [5.0, 0.0]]), 0.1)
+    assert cast(ix, 0.05, 0.0, 0.0, np.array([0.0, 2.0]))[0] == 0.0
+    assert cast(ix, 1.0, 0.0, 0.0, np.array([0.0]), rmax=3.0)[0] == np.inf
+    assert cast(ix, 1.0, 0.0, 0.0, np.array([0.0]), rmax=3.91)[0] == pytest.approx(3.9)
+    assert cast(ix, 1.0, 0.0, 0.0, np.array([0.0]), rmax=math.inf)[0] == pytest.approx(3.9)
+
+
+def test_empty_index_misses() -> None:
+    ix = RayIndex(np.empty((0, 2)), 0.075)
+    assert np.isinf(cast(ix, 0.0, 0.0, 0.0, ANGLES)).all()
+    assert ix.n_circles == 0 and ix.grid_shape == (0, 0)
+
+
+def test_origin_outside_the_grid_box() -> None:
+    ix = RayIndex(np.array([[0.0, 0.0]]), 0.5)
+    assert cast(ix, -10.0, 0.0, 0.0, np.array([0.0]))[0] == pytest.approx(9.5)
+    assert np.isinf(cast(ix, -10.0, 0.0, math.pi, np.array([0.0]))[0])
+    assert np.isinf(cast(ix, -10.0, 3.0, 0.0, np.array([0.0]))[0])
+
+
+@pytest.mark.parametrize(
+    ("cell", "n", "half", "r"),
+    [
+        (0.05, 200, 3.0, 0.075),
+        (0.15, 200, 3.0, 0.075),
+        (0.7, 200, 3.0, 0.075),
+        (5.0, 200, 3.0, 0.075),
+        (0.15, 15, 20.0, 0.3),
+        (0.1, 40, 8.0, 0.05),
+    ],
+)
+def test_matches_numpy_twin_on_random_circles(cell: float, n: int, half: float, r: float) -> None:
+    # the sparse cases make most rays leap through empty space
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(-half, half, (n, 2))
+    ix = RayIndex(centres, r, cell=cell)
+    angles = rng.uniform(-math.pi, math.pi, 500)
+    for _ in range(20):
+        x, y = rng.uniform(-1.3 * half, 1.3 * half, 2)
+        if np.hypot(*(centres - [x, y]).T).min() <= r:
+            continue
+        got = cast(ix, x, y, 0.0, angles, 3.0 * half)
+        want = cast_reference(centres, r, x, y, angles, 3.0 * half)
+        np.testing.assert_array_equal(np.isinf(got), np.isinf(want))
+        np.testing.assert_allclose(got[np.isfinite(got)], want[np.isfinite(want)], atol=1e-9)
+
+
+def test_matches_numpy_twin_on_official_world(barn_dir) -> None:
+    grid = read_world(barn_dir, 3).grid
+    centres = world.world_circles(grid)
+    ix = RayIndex(centres, geometry.CYLINDER_RADIUS)
+    for x, y, h in [(-2.25, 3.0, 1.57), (-2.0, 4.8, 1.0), (-2.25, 11.0, -1.57), (-0.5, 2.0, 0.3)]:
+        got = cast(ix, x, y, h, ANGLES, RANGE_MAX)
+        want = cast_reference(centres, geometry.CYLINDER_RADIUS, x, y, ANGLES + h, RANGE_MAX)
+        np.testing.assert_array_equal(np.isinf(got), np.isinf(want))
+        np.testing.assert_allclose(got[np.isfinite(got)], want[np.isfinite(want)], atol=1e-9)
+
+
+def test_tangent_rays_along_touching_rows() -> None:
+    # a row of touching circles as in the walls: a ray grazing the row just below its top meets
+    # the first circle near its top point; one just above the row misses everything
+    c = np.stack([np.arange(10) * 0.15, np.zeros(10)], axis=1)
+    ix = RayIndex(c, 0.075)
+    d = cast(ix, -1.0, 0.0749, 0.0, np.array([0.0]))
+    assert d[0] == pytest.approx(1.0 - math.sqrt(0.075**2 - 0.0749**2), abs=1e-9)
+    assert np.isinf(cast(ix, -1.0, 0.0751, 0.0, np.array([0.0]))[0])
+    # along the row's gaps' line the ray passes exactly through the touching points
+    d = cast(ix, -1.0, 0.0, 0.0, np.array([0.0]))
+    assert d[0] == pytest.approx(0.925, abs=1e-12)
+
+
+def test_enclosed_cells_are_invisible(barn_dir) -> None:
+    """Skipping cylinders ringed by 8 filled neighbours never changes a ray, from free space."""
+    rng = np.random.default_rng(3)
+    for idx in (0, 150, 299):
+        grid = read_world(barn_dir, idx).grid
+        full = world.world_circles(grid, skip_enclosed=False)
+        kept = world.world_circles(grid)
+        assert len(kept) < len(full) or not world.enclosed_cells(grid).any()
+        a, b = RayIndex(full, 0.075), RayIndex(kept, 0.075)
+        angles = rng.uniform(-math.pi, math.pi, 720)
+        n = 0
+        while n < 30:
+            x, y = rng.uniform([-4.5, 0.0], [0.0, 10.0])
+            if np.hypot(*(full - [x, y]).T).min() <= 0.075:
+                continue
+            n += 1
+            np.testing.assert_array_equal(cast(a, x, y, 0.0, angles), cast(b, x, y, 0.0, angles))
+
+
+def test_segments_by_hand_and_with_circles() -> None:
+    seg = np.array([[2.0, -1.0, 2.0, 1.0], [0.0, 3.0, 4.0, 3.0]])
+    ix = RayIndex(np.array([[1.0, 0.0]]), 0.2, segments=seg)
+    assert ix.n_segments == 2
+    d = cast(ix, 0.0, 0.0, 0.0, np.array([0.0, 0.3, math.pi / 2, math.pi]))
+    assert d[0] == pytest.approx(0.8)  # the circle hides the wall behind it
+    assert d[1] == pytest.approx(2.0 / math.cos(0.3))
+    assert d[2] == pytest.approx(3.0)
+    assert np.isinf(d[3])
+    # a ray along a segment's own line meets its nearer end; from on the segment, 0
+    along = RayIndex(np.empty((0, 2)), 0.0, segments=np.array([[1.0, 0.0, 3.0, 0.0]]))
+    assert cast(along, 0.0, 0.0, 0.0, np.array([0.0]))[0] == pytest.approx(1.0)
+    assert cast(along, 2.0, 0.0, 0.0, np.array([0.0]))[0] == 0.0
+    # far apart shapes: the ray leaps through the empty cells between them
+    far = RayIndex(np.array([[-40.0, -40.0]]), 0.1, segments=np.array([[50.0, -1.0, 50.0, 1.0]]))
+    a = np.linspace(-0.0099, 0.0099, 101)  # the segment spans +-atan(1 / 100)
+    want = 100.0 / np.cos(a)
+    np.testing.assert_allclose(cast(far, -50.0, 0.0, 0.0, a, 200.0), want, atol=1e-9)
+
+
+def test_out_may_alias_angles_and_index_is_reusable_from_threads() -> None:
+    rng = np.random.default_rng(0)
+    centres = rng.uniform(-3.0, 3.0, (100, 2))
+    ix = RayIndex(centres, 0.1)
+    want = cast(ix, 0.0, 0.0, 0.0, ANGLES)
+    buf = ANGLES.copy()
+    ix.cast(0.0, 0.0, 0.0, buf, buf, 30.0)
+    np.testing.assert_array_equal(buf, want)
+    results: list[np.ndarray] = []
+
+    def work() -> None:
+        for _ in range(50):
+            results.append(cast(ix, 0.0, 0.0, 0.0, ANGLES))
+
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 200
+    for r in results:
+        np.testing.assert_array_equal(r, want)

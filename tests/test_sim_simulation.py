@@ -1,0 +1,201 @@
+"""The Simulation facade: collisions, determinism, scans, reuse, bad input, and no leaks."""
+
+from __future__ import annotations
+
+import math
+import resource
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from adp.errors import ConfigError, WorldError
+from adp.sim import Simulation, contacts, laser
+from adp.worlds import geometry
+from adp.worlds.layout import load_world as read_world
+
+EMPTY = np.zeros((30, 30), dtype=np.int64)
+EMPTY[0] = EMPTY[-1] = 1  # rows 0 and 29 are always filled: the field's side walls
+
+
+def one_cylinder_grid() -> tuple[np.ndarray, tuple[float, float]]:
+    g = EMPTY.copy()
+    g[15, 0] = 1
+    return g, (geometry.OBSTACLE_X0 + 15 * geometry.CELL, geometry.OBSTACLE_Y0)
+
+
+@pytest.fixture(scope="module")
+def sim():
+    s = Simulation()
+    yield s
+    s.close()
+
+
+def drive(
+    sim: Simulation, v: float, w: float, seconds: float, stop_on_collision: bool = False
+) -> None:
+    for _ in range(int(round(seconds / 0.05))):
+        sim.command(v, w)
+        sim.step(0.05)
+        if stop_on_collision and sim.in_collision():
+            return
+
+
+def test_driving_into_a_cylinder_collides_and_free_driving_does_not(sim: Simulation) -> None:
+    grid, (cx, cy) = one_cylinder_grid()
+    sim.load_world(grid)
+    sim.reset((cx, cy - 1.5, math.pi / 2), seed=0)
+    drive(sim, 1.0, 0.0, 0.5)
+    assert not sim.in_collision()
+    assert not contacts.outline_hits(sim.pose(), sim.centres)
+    drive(sim, 1.0, 0.0, 2.0, stop_on_collision=True)
+    assert sim.in_collision()
+    x, y, _ = sim.pose()
+    # it touched the cylinder's front: the wheels reach 0.229 m ahead, the cylinder 0.075 m back
+    assert y < cy
+    assert cy - y == pytest.approx(0.229 + 0.075, abs=0.05)
+    assert contacts.outline_hits(sim.pose(), sim.centres)
+    # free driving: arcs and spins in the open corridor ahead of the start
+    sim.reset(seed=0)
+    drive(sim, 0.0, 2.0, 1.0)
+    drive(sim, 0.5, 0.5, 2.0)
+    assert not sim.in_collision()
+    sim.reset(seed=0)  # reset clears the collision flag
+    assert not sim.in_collision()
+
+
+def test_side_wall_collides(sim: Simulation) -> None:
+    sim.load_world(EMPTY)
+    sim.reset((-0.6, 2.0, 0.0), seed=0)  # heading +x towards the side wall at x = -0.075
+    drive(sim, 1.0, 0.0, 2.0, stop_on_collision=True)
+    assert sim.in_collision()
+    assert sim.pose()[0] == pytest.approx(-0.075 - 0.075 - 0.229, abs=0.05)
+
+
+def run_episode(sim: Simulation, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    sim.reset(seed=seed, perturb=True)
+    poses, scans = [], []
+    for k in range(30):
+        sim.command(1.0, 0.8 * math.sin(0.3 * k))
+        sim.step(0.1)
+        poses.append(sim.pose())
+        scans.append(sim.scan())
+    return np.array(poses), np.array(scans)
+
+
+def test_same_seed_same_episode_across_resets_and_instances(barn_dir, sim: Simulation) -> None:
+    grid = read_world(barn_dir, 120).grid
+    sim.load_world(grid)
+    a = run_episode(sim, 5)
+    b = run_episode(sim, 5)
+    with Simulation() as other:
+        other.load_world(grid)
+        c = run_episode(other, 5)
+    for x, y in [(a, b), (a, c)]:
+        np.testing.assert_array_equal(x[0], y[0])
+        np.testing.assert_array_equal(x[1], y[1])
+    d = run_episode(sim, 6)
+    assert not np.array_equal(a[0][0], d[0][0])  # the start perturbation differs
+    assert not np.array_equal(a[1], d[1])
+
+
+def test_perturbation_magnitude_and_default_start(sim: Simulation) -> None:
+    sim.load_world(EMPTY)
+    assert sim.reset(seed=1) == pytest.approx(geometry.START)
+    assert sim.pose() == pytest.approx(geometry.START, abs=1e-3)
+    for seed in range(20):
+        x, y, yaw = sim.reset(seed=seed, perturb=True)
+        sx, sy, syaw = geometry.START
+        assert abs(x - sx) <= 0.05 and abs(y - sy) <= 0.05 and abs(yaw - syaw) <= 0.05
+
+
+def test_scan_conventions(barn_dir, sim: Simulation) -> None:
+    sim.load_world(read_world(barn_dir, 10).grid)
+    sim.reset(seed=3)
+    r = sim.scan()
+    assert r.shape == (laser.N_BEAMS,) and r.dtype == np.float64
+    x, y, h = sim.laser_origin()
+    exact = laser.cast_reference(
+        sim.centres, geometry.CYLINDER_RADIUS, x, y, laser.ANGLES + h, laser.RANGE_MAX
+    )
+    hit = np.isfinite(exact)
+    assert hit.sum() > 100 and (~hit).sum() > 10  # the corridor walls and the open field ahead
+    assert (r[~hit] == laser.RANGE_MAX).all()
+    noise = r[hit] - exact[hit]
+    assert 0.0005 < noise.std() < 0.002 and abs(noise.mean()) < 0.0005
+    # the laser sits 0.065 m behind the base centre
+    bx, by, byaw = sim.pose()
+    assert math.hypot(x - bx, y - by) == pytest.approx(0.065)
+    assert (x - bx, y - by) == pytest.approx((-0.065 * math.cos(byaw), -0.065 * math.sin(byaw)))
+
+
+def test_scan_closer_than_range_min_reads_range_min() -> None:
+    lz = laser.Laser(np.array([[0.05, 0.0]]), 0.01)
+    r = lz.scan(0.0, 0.0, 0.0, np.random.default_rng(0))
+    assert r[360] == laser.RANGE_MIN
+    assert r[0] == laser.RANGE_MAX
+
+
+def test_step_counts_whole_physics_steps_and_timers(sim: Simulation) -> None:
+    sim.load_world(EMPTY)
+    sim.reset(seed=0)
+    before = sim.timers()
+    dt = sim.dt
+    assert sim.step(10 * dt) == 10
+    assert sim.step(0.4 * dt) == 1  # rounds to the nearest whole step, at least one
+    assert sim.step(1.6 * dt) == 2
+    sim.scan()
+    after = sim.timers()
+    assert after["physics_steps"] - before["physics_steps"] == 13
+    assert after["physics_ns"] > before["physics_ns"] and after["laser_ns"] > before["laser_ns"]
+    assert sim.sim_time == pytest.approx(13 * dt)
+
+
+def test_bad_inputs(sim: Simulation) -> None:
+    with pytest.raises(ConfigError, match="physics_hz"):
+        Simulation(physics_hz=0.0)
+    with pytest.raises(ConfigError, match="solver_iterations"):
+        Simulation(solver_iterations=0)
+    with pytest.raises(ValueError, match="step seconds"):
+        sim.step(-1.0)
+    with pytest.raises(ValueError, match="step seconds"):
+        sim.step(math.nan)
+    with pytest.raises(ValueError, match="finite"):
+        sim.command(math.inf, 0.0)
+    with pytest.raises(ValueError, match="reset pose"):
+        sim.reset((math.nan, 0.0, 0.0))
+    with pytest.raises(WorldError, match="shape"):
+        sim.load_world(np.zeros((3, 3), dtype=np.int64))
+
+
+def test_scan_before_world_and_use_after_close() -> None:
+    s = Simulation()
+    with pytest.raises(RuntimeError, match="load_world"):
+        s.scan()
+    s.close()
+    s.close()  # idempotent
+    with pytest.raises(RuntimeError, match="closed"):
+        s.step(0.1)
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * resource.getpagesize() / 2**20
+
+
+def test_open_close_many_times_leaks_neither_clients_nor_memory() -> None:
+    grid, _ = one_cylinder_grid()
+    ids = []
+    for k in range(30):
+        s = Simulation()
+        s.load_world(grid)
+        s.reset(seed=k)
+        s.command(1.0, 0.0)
+        s.step(0.05)
+        s.scan()
+        ids.append(s.client)
+        s.close()
+        if k == 4:
+            base = rss_mb()  # after warm-up allocations
+    assert all(p.getConnectionInfo(physicsClientId=i)["isConnected"] == 0 for i in ids)
+    assert rss_mb() - base < 40.0
