@@ -1,0 +1,138 @@
+"""The ``adp submit``, ``adp status``, ``adp cancel`` and ``adp resume`` commands.
+
+Registered through the ``adp.commands`` entry points (one ``register_*`` function each); the
+handlers import :mod:`cluster.submit` / :mod:`cluster.status` only when run, so ``adp --help``
+stays cheap.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from adp.config_cli import OVERRIDES_HELP
+
+if TYPE_CHECKING:
+    Subparsers = argparse._SubParsersAction[argparse.ArgumentParser]
+
+_RUN_DIR_HELP = "the run directory (as given to, or printed by, `adp submit`)"
+
+
+def register_submit(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "submit",
+        help="submit a training run to SLURM: one learner job and an array of actor jobs",
+        description=(
+            "Resolve the config, snapshot it into the run directory, render "
+            "slurm/learner.sbatch and slurm/actors.sbatch there, submit both with "
+            "`sbatch --parsable` and record the job ids in <run>/slurm/jobs.json."
+        ),
+    )
+    p.add_argument(
+        "--config", required=True, metavar="CONFIG", help="the run's config file (configs/*.yaml)"
+    )
+    p.add_argument(
+        "--actors",
+        type=int,
+        metavar="N",
+        help="number of actors (overrides actors.count; one per array task by default)",
+    )
+    p.add_argument(
+        "--run-dir",
+        type=Path,
+        metavar="DIR",
+        help="run directory (default: <run.root>/<run.name> of the config)",
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the rendered scripts and submit nothing (no file is written)",
+    )
+    p.add_argument("overrides", metavar="OVERRIDES", nargs="*", help=OVERRIDES_HELP)
+    p.set_defaults(func=_submit)
+
+
+def register_status(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "status",
+        help="states of a SLURM run's jobs, its actors' heartbeats and its latest checkpoint",
+        description=(
+            "Job states from squeue (finished jobs from accounting or the job-completion log, "
+            "else from the run directory), the actors' heartbeat files and checkpoints/latest.json."
+        ),
+    )
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help=_RUN_DIR_HELP)
+    p.add_argument("--json", action="store_true", help="print the status as one JSON object")
+    p.set_defaults(func=_status)
+
+
+def register_cancel(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "cancel",
+        help="scancel a run's pending and running jobs",
+        description="Cancel the run's learner job and its live actor tasks (scancel).",
+    )
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help=_RUN_DIR_HELP)
+    p.set_defaults(func=_cancel)
+
+
+def register_resume(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "resume",
+        help="resubmit the parts of a run that are neither pending/running nor finished",
+        description=(
+            "After a crash, a cancel or the end of a time limit: resubmit the learner if it is "
+            "not pending or running, and the actor tasks that are not, as one array "
+            "(--array=<tasks>); the processes continue from the run's checkpoints.  Parts that "
+            "completed with exit code 0 have finished and are left alone."
+        ),
+    )
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help=_RUN_DIR_HELP)
+    p.add_argument(
+        "--dry-run", action="store_true", help="say what would be resubmitted, submit nothing"
+    )
+    p.set_defaults(func=_resume)
+
+
+def _submit(args: argparse.Namespace) -> int:
+    from adp.config import load_config
+    from adp.errors import ConfigError
+    from cluster.submit import submit_run
+
+    overrides = list(args.overrides)
+    if args.actors is not None:
+        if args.actors < 1:
+            raise ConfigError(f"--actors {args.actors}: need at least one actor")
+        overrides.append(f"actors.count={args.actors}")
+    config = load_config(args.config, overrides)
+    submit_run(config, args.run_dir, dry_run=args.dry_run)
+    return 0
+
+
+def _status(args: argparse.Namespace) -> int:
+    import json
+
+    from adp.rundir import RunDir
+    from cluster.status import format_status, run_status
+
+    status = run_status(RunDir.open(args.run_dir))
+    if args.json:
+        print(json.dumps(status.to_dict(), indent=2))
+    else:
+        print(format_status(status), end="")
+    return 0
+
+
+def _cancel(args: argparse.Namespace) -> int:
+    from cluster.submit import cancel_run
+
+    cancel_run(args.run_dir)
+    return 0
+
+
+def _resume(args: argparse.Namespace) -> int:
+    from cluster.submit import resume_run
+
+    resume_run(args.run_dir, dry_run=args.dry_run)
+    return 0
