@@ -1,6 +1,8 @@
 /* Buffer-protocol helpers shared by the binding files. */
 #include "bind_common.h"
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
 
 static const char *kind_name(adp_kind k) {
@@ -100,6 +102,24 @@ int adp_check_finite(const double *x, Py_ssize_t n, const char *name) {
             Py_XDECREF(v);
             return -1;
         }
+    }
+    return 0;
+}
+
+PyObject *adp_raise(PyObject *exc, const char *fmt, ...) {
+    char buf[400];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    PyErr_SetString(exc, buf);
+    return NULL;
+}
+
+int adp_finite_arg(double v, const char *name) {
+    if (!isfinite(v)) {
+        adp_raise(PyExc_ValueError, "%s must be finite, got %g", name, v);
+        return -1;
     }
     return 0;
 }

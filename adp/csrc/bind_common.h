@@ -18,6 +18,16 @@ int adp_buf_get(PyObject *obj, const char *name, Py_buffer *view, adp_kind kind,
 /* ValueError naming `name`, the flat index and the value of the first NaN/inf; 0 if all finite. */
 int adp_check_finite(const double *x, Py_ssize_t n, const char *name);
 
+/* Set exc with a printf-formatted message (formatted by C, so %g works); returns NULL. */
+PyObject *adp_raise(PyObject *exc, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* ValueError "<name> must be finite, got <v>" unless v is finite; 0 if finite, else -1. */
+int adp_finite_arg(double v, const char *name);
+
 /* Register the binding parts; each returns 0 on success, -1 with an exception set. */
 int adp_bind_planner(PyObject *m);
 int adp_bind_astar(PyObject *m);

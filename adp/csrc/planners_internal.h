@@ -1,0 +1,55 @@
+/* Declarations shared by the planner implementation files (planners.c, dwa.c, mppi.c,
+ * ddp_sampler.c); not part of the core's interface. */
+#ifndef ADP_PLANNERS_INTERNAL_H
+#define ADP_PLANNERS_INTERNAL_H
+
+#include "planners.h"
+
+/* The ziggurat's rare path (outside the rectangles), given the first 32-bit draw. */
+double adp_zig_normal_slow(adp_rng *r, adp_zig *z, int32_t hz);
+
+static inline uint32_t adp_zig_bits(adp_rng *r, adp_zig *z) {
+    if (z->has_spare) {
+        z->has_spare = 0;
+        return (uint32_t)z->spare;
+    }
+    uint64_t b = adp_rng_next(r);
+    z->spare = b;
+    z->has_spare = 1;
+    return (uint32_t)(b >> 32);
+}
+
+/* Standard normal by the ziggurat method (Marsaglia and Tsang 2000); inline because the
+ * planners draw ~10^4 per plan and ~99% take the first branch. */
+static inline double adp_zig_normal(adp_rng *r, adp_zig *z) {
+    int32_t hz = (int32_t)adp_zig_bits(r, z);
+    uint32_t iz = (uint32_t)hz & 127u;
+    uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
+    if (ahz < z->kn[iz]) return hz * z->wn[iz];
+    return adp_zig_normal_slow(r, z, hz);
+}
+/* uniform in (0, 1) */
+double adp_uniform_open(adp_rng *r);
+
+/* Dynamic window [vlo, vhi] x [wlo, whi] around the current velocities. */
+void adp_window(const adp_planner *P, const adp_plan_in *in, double *vlo, double *vhi,
+                double *wlo, double *whi);
+/* Score samples 0..K-1 of P->ctrl into traj/critics/collided/cost (normalised, no collision
+ * handling) and count into out. */
+void adp_eval_all(adp_planner *P, const adp_eval_ctx *ctx, int K, adp_plan_out *out);
+/* Fill the best trajectory with a standing-still rollout (no feasible sample). */
+void adp_stop_trajectory(adp_planner *P, const adp_eval_ctx *ctx, adp_plan_out *out);
+/* Number of leading steps that start within the control period (>= 1): a command sequence
+ * holds its first command over them, as the robot will. */
+int adp_hold_steps(const double *dt, int N, double period);
+/* u[i] = u[0] for i < hold (u is N x 2). */
+void adp_apply_hold(double *u, int hold);
+
+/* Savitzky-Golay smoothing of an N x 2 sequence in place (window/order clipped to N). */
+void adp_savgol(double *U, int N, int window, int order);
+
+int adp_plan_dwa(adp_planner *P, const adp_plan_in *in, adp_plan_out *out);
+int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out);
+int adp_plan_ddp(adp_planner *P, const adp_plan_in *in, adp_plan_out *out);
+
+#endif
