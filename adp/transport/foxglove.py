@@ -218,3 +218,29 @@ def plan_message(t_ns: int, plan_xy: np.ndarray) -> bytes:
     for k in ("arrows", "cubes", "spheres", "cylinders", "triangles", "texts", "models"):
         entity[k] = []
     return json.dumps({"deletions": [], "entities": [entity]}, separators=(",", ":")).encode()
+
+
+def pose_from_message(data: bytes) -> tuple[int, float, float, float]:
+    """Inverse of :func:`pose_message`: (t_ns, x, y, yaw); KeyError/ValueError on bad data."""
+    msg = json.loads(data)
+    ts, pose = msg["timestamp"], msg["pose"]
+    q = pose["orientation"]
+    yaw = 2.0 * math.atan2(float(q["z"]), float(q["w"]))
+    return (
+        int(ts["sec"]) * 1_000_000_000 + int(ts["nsec"]),
+        float(pose["position"]["x"]),
+        float(pose["position"]["y"]),
+        yaw,
+    )
+
+
+def plan_from_message(data: bytes) -> tuple[int, np.ndarray]:
+    """Inverse of :func:`plan_message`: (t_ns, (m, 2) plan points) of entity ``plan``."""
+    msg = json.loads(data)
+    for entity in msg["entities"]:
+        if entity["id"] == "plan" and entity["lines"]:
+            ts = entity["timestamp"]
+            pts = entity["lines"][0]["points"]
+            xy = np.array([[float(p["x"]), float(p["y"])] for p in pts], dtype=np.float64)
+            return int(ts["sec"]) * 1_000_000_000 + int(ts["nsec"]), xy.reshape(-1, 2)
+    raise ValueError("SceneUpdate holds no 'plan' line entity")

@@ -30,6 +30,7 @@ from mcap.reader import NonSeekingReader, SeekingReader
 from mcap.records import Metadata
 
 from adp.errors import TransportError
+from adp.transport import foxglove as fx
 from adp.transport.schema import (
     METADATA_NAME,
     SCHEMA_VERSION,
@@ -219,4 +220,58 @@ def verify_file(path: str | os.PathLike[str]) -> EpisodeInfo:
     return info
 
 
-__all__ = ["Episode", "SCHEMA_VERSION", "read_episode", "read_info", "verify_file"]
+@dataclass(frozen=True)
+class Visualisation:
+    """The robot's poses and chosen plans of one episode, from its Foxglove channels.
+
+    ``pose_time`` (m,) float64 simulated seconds, ``poses`` (m, 3) float64 (x, y, yaw) in the
+    world frame; ``plan_time`` (q,) and ``plans`` (q arrays of shape (j, 2)).  All empty when
+    the episode was recorded without the Foxglove channels.
+    """
+
+    pose_time: np.ndarray
+    poses: np.ndarray
+    plan_time: np.ndarray
+    plans: tuple[np.ndarray, ...]
+
+
+def read_visualisation(path: str | os.PathLike[str]) -> Visualisation:
+    """Decode the ``/robot/pose`` and ``/plan`` channels (the dashboard's episode viewer).
+
+    Reads only the chunks of those channels' messages (the transition block is skipped).
+    """
+    p = Path(path)
+    pose_t: list[float] = []
+    poses: list[tuple[float, float, float]] = []
+    plan_t: list[float] = []
+    plans: list[np.ndarray] = []
+    with _as_transport_error(p, "cannot read the Foxglove channels"), open(p, "rb") as f:
+        _check_tail(f, p)
+        reader = SeekingReader(f, validate_crcs=True)
+        topics = [fx.POSE_TOPIC, fx.PLAN_TOPIC]
+        for _, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            if channel.topic == fx.POSE_TOPIC:
+                t_ns, x, y, yaw = fx.pose_from_message(message.data)
+                pose_t.append(t_ns * 1e-9)
+                poses.append((x, y, yaw))
+            else:
+                t_ns, xy = fx.plan_from_message(message.data)
+                plan_t.append(t_ns * 1e-9)
+                plans.append(xy)
+    return Visualisation(
+        pose_time=np.asarray(pose_t, np.float64),
+        poses=np.asarray(poses, np.float64).reshape(-1, 3),
+        plan_time=np.asarray(plan_t, np.float64),
+        plans=tuple(plans),
+    )
+
+
+__all__ = [
+    "Episode",
+    "SCHEMA_VERSION",
+    "Visualisation",
+    "read_episode",
+    "read_info",
+    "read_visualisation",
+    "verify_file",
+]

@@ -1,0 +1,82 @@
+"""The ``adp dashboard`` subcommand: serve a live, read-only view of run directories."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from adp.errors import AdpError
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "dashboard",
+        help="serve a live, read-only web page on one or more run directories",
+        description=(
+            "Serve a page (and its JSON API under /api/) showing the run, its actors, the "
+            "learner, checkpoints, training curves, recorded episodes and evaluation tables. "
+            "It updates while the run goes on and never writes into the run directories. "
+            "Several run directories are compared on the same curves."
+        ),
+    )
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run directories to show")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1: this machine only; 0.0.0.0 exposes the "
+        "read-only page to the network)",
+    )
+    p.add_argument("--port", type=int, default=8765, help="TCP port (default 8765; 0: any free)")
+    p.add_argument(
+        "--stale-after",
+        type=float,
+        default=60.0,
+        metavar="SECONDS",
+        help="an actor whose heartbeat is older than this is shown as stale (default 60)",
+    )
+    p.add_argument(
+        "--refresh",
+        type=float,
+        default=1.0,
+        metavar="SECONDS",
+        help="re-read the run directories at most this often (default 1)",
+    )
+    p.add_argument(
+        "--no-squeue",
+        action="store_true",
+        help="do not call squeue for the states of the run's SLURM jobs",
+    )
+    p.set_defaults(func=run_dashboard)
+
+
+def run_dashboard(args: argparse.Namespace) -> int:
+    from adp.dashboard.server import make_server
+
+    for d in args.run_dirs:
+        if not Path(d).is_dir():
+            raise AdpError(f"{d}: no such run directory")
+    if args.stale_after <= 0 or args.refresh < 0:
+        raise AdpError("--stale-after must be > 0 and --refresh >= 0")
+    try:
+        server = make_server(
+            args.run_dirs,
+            args.host,
+            args.port,
+            stale_after_s=args.stale_after,
+            refresh_interval_s=args.refresh,
+            squeue=not args.no_squeue,
+        )
+    except OSError as exc:
+        raise AdpError(f"cannot listen on {args.host}:{args.port}: {exc.strerror}") from None
+    host, port = server.server_address[:2]
+    print(f"adp dashboard: serving {len(args.run_dirs)} run(s) on http://{host!s}:{port}/",
+          file=sys.stderr, flush=True)  # fmt: skip
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+    return 0
