@@ -6,3 +6,13 @@ environment (``adp.envs``), and the pieces shared by actors, learner and cluster
 """
 
 __version__ = "0.1.0"
+
+
+def _register_envs() -> None:
+    import gymnasium
+
+    if "ADPNav-v0" not in gymnasium.registry:
+        gymnasium.register(id="ADPNav-v0", entry_point="adp.envs.nav_env:ADPNavEnv")
+
+
+_register_envs()

@@ -19,3 +19,7 @@ class TransportError(AdpError):
 
 class CheckpointError(AdpError):
     """A policy checkpoint is missing, corrupt, or incompatible."""
+
+
+class EvaluationError(AdpError, ValueError):
+    """Bad arguments to an evaluation (method, policy, worlds)."""

@@ -22,3 +22,14 @@ def barn_dir() -> Path:
     if d is None:
         pytest.skip("official BARN worlds not found (set ADP_BARN_DIR)")
     return d
+
+
+@pytest.fixture(scope="session")
+def generated_worlds(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small world directory made by the project's own generator (ids 0..5: the easier
+    fill levels come first)."""
+    from adp.worlds.generator import generate_set
+
+    out = tmp_path_factory.mktemp("worlds")
+    generate_set(out, 6, seed=7)
+    return out

@@ -68,8 +68,9 @@ def test_defaults_follow_reference() -> None:
         (15, 22),
         (0.0, 0.6),
     )
+    # The initial policy outputs the paper's DDP schedule (p = 1.7), so ADP starts from DDP.
     assert (sched.initial.p, sched.initial.T, sched.initial.N, sched.initial.alpha) == (
-        1.4,
+        1.7,
         2.0,
         20,
         0.0,

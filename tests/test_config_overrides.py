@@ -19,7 +19,7 @@ def test_good_overrides_are_typed() -> None:
             "learner.gamma=0.9",
             "learner.actor_lr=3e-4",
             "learner.device=cuda",
-            "actions.schedule.p=[1.1, 1.5]",
+            "actions.schedule.p=[1.1, 1.7]",
             "actions.schedule.initial.N=16",
             "transport.foxglove=true",
             "slurm.account=proj42",
@@ -29,7 +29,7 @@ def test_good_overrides_are_typed() -> None:
     assert cfg.learner.gamma == 0.9 and isinstance(cfg.learner.gamma, float)
     assert cfg.learner.actor_lr == 3e-4
     assert cfg.learner.device == "cuda"
-    assert cfg.actions.schedule.p == (1.1, 1.5)
+    assert cfg.actions.schedule.p == (1.1, 1.7)
     assert cfg.actions.schedule.initial.N == 16
     assert cfg.transport.foxglove is True
     assert cfg.slurm.account == "proj42"

@@ -104,7 +104,9 @@ class EnvConfig:
     )
     decision_period: float = opt(0.25, "Simulated seconds between two RL decisions.", gt=0.0)
     planner_rate: float = opt(20.0, "Planner replanning rate (Hz) on the latest scan.", gt=0.0)
-    physics_rate: float = opt(100.0, "Physics simulation rate (Hz).", gt=0.0)
+    physics_rate: float = opt(
+        50.0, "Physics simulation rate (Hz); tracking of (v, w) is checked at 50-240 Hz.", gt=0.0
+    )
     max_decisions: int = opt(200, "Decisions per episode before it ends as a timeout.", ge=1)
     timeout: float = opt(
         100.0, "Simulated seconds per episode before it ends as a timeout (BARN: 100 s).", gt=0.0
@@ -115,17 +117,9 @@ class EnvConfig:
         gt=0.0,
         le=30.0,
     )
-    start_noise_xy: float = opt(
-        0.0,
-        "Standard deviation (m) of a Gaussian perturbation of the start position.",
-        ge=0.0,
-        le=0.5,
-    )
-    start_noise_yaw: float = opt(
-        0.0,
-        "Standard deviation (rad) of a Gaussian perturbation of the start heading.",
-        ge=0.0,
-        le=math.pi,
+    perturb_start: bool = opt(
+        True,
+        "Perturb the start pose by a seeded uniform offset (up to 0.05 m and 0.05 rad), so runs differ by seed.",
     )
     reward: RewardConfig = section(RewardConfig)
 
@@ -145,7 +139,7 @@ class EnvConfig:
 class ScheduleInitial:
     """Initial schedule values; a policy starts from the DDP schedule."""
 
-    p: float = opt(1.4, "Initial temporal-distribution exponent p.")
+    p: float = opt(1.7, "Initial temporal-distribution exponent p (the paper's DDP baseline).")
     T: float = opt(2.0, "Initial rollout horizon T (s).")
     N: int = opt(20, "Initial number of rollout steps N.")
     alpha: float = opt(0.0, "Initial blending coefficient alpha.")
@@ -212,23 +206,23 @@ class FixedActions:
     dt: tuple[float, float] = opt(
         (0.05, 0.2), "[low, high] of the uniform integration interval (s).", gt=0.0, ordered=True
     )
-    check_every: tuple[int, int] = opt(
+    checks_per_step: tuple[int, int] = opt(
         (1, 4),
-        "[low, high] of the collision-check stride: every k-th rollout state is checked.",
+        "[low, high] of the collision checks per rollout step (1: at the knots only).",
         ge=1,
         ordered=True,
     )
     initial_dt: float = opt(0.1, "Initial integration interval (s).", gt=0.0)
-    initial_check_every: int = opt(1, "Initial collision-check stride.", ge=1)
+    initial_checks_per_step: int = opt(1, "Initial collision checks per rollout step.", ge=1)
 
     def check(self) -> Problems:
         if not self.dt[0] <= self.initial_dt <= self.dt[1]:
             yield "initial_dt", f"= {self.initial_dt!r} is outside dt = {list(self.dt)}"
-        if not self.check_every[0] <= self.initial_check_every <= self.check_every[1]:
+        if not self.checks_per_step[0] <= self.initial_checks_per_step <= self.checks_per_step[1]:
             yield (
-                "initial_check_every",
+                "initial_checks_per_step",
                 (
-                    f"= {self.initial_check_every!r} is outside check_every = {list(self.check_every)}"
+                    f"= {self.initial_checks_per_step!r} is outside checks_per_step = {list(self.checks_per_step)}"
                 ),
             )
         if self.dt[1] > self.horizon:

@@ -526,6 +526,22 @@ static PyObject *Planner_reset(PlannerObject *self, PyObject *arg) {
     Py_RETURN_NONE;
 }
 
+static PyObject *Planner_set_checks_per_step(PlannerObject *self, PyObject *arg) {
+    if (planner_ready(self) < 0) return NULL;
+    if (self->busy) {
+        PyErr_SetString(PyExc_RuntimeError, "planner is in use by another thread");
+        return NULL;
+    }
+    long n = PyLong_AsLong(arg);
+    if (PyErr_Occurred() || n < 1 || n > 100) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_ValueError, "checks_per_step must be an int in 1..100, got %R", arg);
+        return NULL;
+    }
+    self->p->s.cost.checks_per_step = (int)n;
+    Py_RETURN_NONE;
+}
+
 static PyObject *Planner_last_noise(PlannerObject *self, PyObject *out) {
     if (planner_ready(self) < 0) return NULL;
     adp_planner *P = self->p;
@@ -586,6 +602,8 @@ static PyMethodDef Planner_methods[] = {
      "samples=None, critics=None, controls=None, noise=None, extra=None) -> (v, w, best, n_samples, "
      "n_feasible, best_collides, rollout_steps, collision_checks, ns)"},
     {"reset", (PyCFunction)Planner_reset, METH_O, "reset(seed): reseed, forget warm start and previous command"},
+    {"set_checks_per_step", (PyCFunction)Planner_set_checks_per_step, METH_O,
+     "set_checks_per_step(n): collision checks per rollout step from the next plan on (1..100)"},
     {"last_noise", (PyCFunction)Planner_last_noise, METH_O, "last_noise(out): copy the noise of the last plan"},
     {"n_samples", (PyCFunction)Planner_n_samples, METH_O, "n_samples(n_extra) -> samples one plan draws"},
     {"noise_shape", (PyCFunction)Planner_noise_shape, METH_O, "noise_shape(N) -> (rows, cols) per sample"},

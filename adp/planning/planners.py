@@ -109,6 +109,17 @@ class Planner:
         """Reseed the RNG and forget the warm start and the previous command."""
         self.core.reset(_seed(seed))
 
+    def set_checks_per_step(self, n: int) -> None:
+        """Collision-checking density from the next plan on: checks per rollout step (1..100).
+
+        The second fidelity knob, which the ``fixed`` action mode chooses per decision."""
+        if isinstance(n, bool) or not isinstance(n, int | np.integer):
+            raise TypeError(f"checks_per_step must be an int, got {n!r}")
+        self.core.set_checks_per_step(int(n))
+        self.config = replace(
+            self.config, collision=replace(self.config.collision, checks_per_step=int(n))
+        )
+
     def noise_shape(self, N: int, n_extra: int = 0) -> tuple[int, int, int]:
         """Shape of the noise a plan with N steps draws (for injection / last_noise)."""
         rows, cols = self.core.noise_shape(int(N))

@@ -1,0 +1,1 @@
+"""The ADP gymnasium environment ``ADPNav-v0`` and its action modes."""

@@ -1,0 +1,240 @@
+"""``ADPNav-v0``: the ADP meta-environment (gymnasium).
+
+One step is one RL decision: the action selects the dynamics schedule (``adp.envs.actions``),
+then the navigation stack runs ``decision_period * planner_rate`` planner cycles (5 at 0.25 s
+and 20 Hz) on the pybullet Jackal in a BARN world.  Observation (float32, 726 + k):
+
+- 720 laser ranges clipped at ``laser_clip`` (3 m) and normalised to [-1, 1];
+- the previous action (k values in [-1, 1]);
+- measured (v, w), divided by the Jackal's limits (2 m/s, 4 rad/s);
+- distance and bearing to the local goal and to the global goal (distance / 10 m clipped to 1,
+  bearing / pi).
+
+``info`` holds the outcome flags, the BARN clock time and score, the schedule used and the
+planner's wall time this step (``planner_us``; 0 with ``measure_time=False``, which makes
+infos bitwise reproducible).
+
+Reward (REFERENCE "RL setup"): ``time`` every step, ``progress`` times the metres gained
+toward the goal, the obstacle term ``-obstacle * (1 - d/d0)^2`` when the mean footprint
+clearance d of the ``obstacle_beams`` nearest scan points is below d0, and ``success`` /
+``collision`` / ``timeout`` at the end.  Success, collision and the BARN timeout terminate;
+running out of decisions truncates (with the timeout reward, as the public code does).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from adp.config.schema import ActionsConfig, EnvConfig
+from adp.envs.actions import ActionMapping, ScheduleChoice
+from adp.methods import make_controller
+from adp.sim import jackal, laser
+from adp.sim.navigation import Episode, NavSettings, to_robot_frame
+from adp.sim.simulation import Simulation
+from adp.worlds import geometry
+from adp.worlds.layout import World, default_world_dir, load_world, world_ids
+from adp.worlds.optimal_time import world_optimal_time
+
+PLANNERS = ("dwa", "mppi", "log_mppi", "ddp")
+N_BEAMS = laser.N_BEAMS
+V_SCALE, W_SCALE = 2.0, 4.0
+DIST_SCALE = 10.0
+HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
+"""Footprint half extents (m) for the obstacle term's clearance."""
+
+
+class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Choose the local planner's dynamics schedule every decision; see the module docstring."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        planner: str | None = None,
+        action_mode: str | None = None,
+        *,
+        config: EnvConfig | None = None,
+        actions: ActionsConfig | None = None,
+        worlds: str | Path | None = None,
+        world_ids: list[int] | tuple[int, ...] | None = None,
+        max_speed: float | None = None,
+        system: bool | None = None,
+        render_mode: str | None = None,
+        seed: int = 0,
+        measure_time: bool = True,
+    ) -> None:
+        cfg = config or EnvConfig()
+        if planner is not None:
+            cfg = replace(cfg, planner=planner)  # type: ignore[arg-type]  # checked below
+        if action_mode is not None:
+            cfg = replace(cfg, action_mode=action_mode)  # type: ignore[arg-type]
+        if cfg.planner not in PLANNERS:
+            raise ValueError(f"planner must be one of {', '.join(PLANNERS)}, got {cfg.planner!r}")
+        if max_speed is not None:
+            cfg = replace(cfg, max_speed=float(max_speed))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.cfg = cfg
+        self.render_mode = render_mode
+        # Wall-clock timings differ between otherwise identical runs; without them every info
+        # is bitwise reproducible (what gymnasium's determinism check compares).
+        self.measure_time = measure_time
+        self.mapping = ActionMapping(cfg.action_mode, actions)
+        k = self.mapping.dim
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(726 + k,), dtype=np.float32)
+        self.world_dir = Path(worlds) if worlds is not None else default_world_dir()
+        self.world_ids = list(world_ids) if world_ids else world_ids_of(self.world_dir)
+        cycles = cfg.decision_period * cfg.planner_rate
+        self.cycles_per_decision = int(round(cycles))
+        self.nav = NavSettings(
+            planner_hz=cfg.planner_rate,
+            max_speed=cfg.max_speed,
+            timeout=cfg.timeout,
+            perturb_start=cfg.perturb_start,
+        )
+        # The standalone system (modes and recovery) goes with the DDP sampler by default.
+        self.system = (cfg.planner == "ddp") if system is None else bool(system)
+        self.sim = Simulation(physics_hz=cfg.physics_rate)
+        self.controller = make_controller(cfg.planner, system=self.system, seed=seed)
+        self.episode = Episode(self.sim, self.controller, self.nav)
+        self.world: World | None = None
+        self.optimal_time = math.nan
+        self.prev_action = self.mapping.initial_action().astype(np.float32)
+        self.decisions = 0
+        self.last_choice: ScheduleChoice | None = None
+        self.trajectory: list[tuple[float, float, float]] = []
+        self._closed = False
+
+    # --- gymnasium API ---------------------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        opts = options or {}
+        wid = opts.get("world_id")
+        if wid is None:
+            wid = int(self.np_random.choice(self.world_ids))
+        wdir = Path(opts.get("world_dir", self.world_dir))
+        if self.world is None or self.world.id != wid or self.world.directory != wdir:
+            self.world = load_world(wdir, int(wid))
+            self.optimal_time = world_optimal_time(self.world)
+        run_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self.episode.reset(self.world.grid, run_seed)
+        self.prev_action = self.mapping.initial_action().astype(np.float32)
+        self.decisions = 0
+        self.last_choice = None
+        self.trajectory = [self.sim.pose()]
+        return self._observation(), self._info(0.0)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.world is None:
+            raise RuntimeError("step() before reset()")
+        a = np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)
+        choice = self.mapping.schedule(a)
+        if choice.checks_per_step is not None:
+            self.controller.planner.set_checks_per_step(choice.checks_per_step)
+        ep = self.episode
+        d0 = ep.goal_distance()
+        planner_ns = 0
+        for _ in range(self.cycles_per_decision):
+            info_c = ep.cycle(choice.dts)
+            planner_ns += info_c.planner_ns
+            self.trajectory.append(self.sim.pose())
+            if ep.outcome.done:
+                break
+        self.decisions += 1
+        self.prev_action = a.astype(np.float32)
+        self.last_choice = choice
+        r = self.cfg.reward
+        o = ep.outcome
+        reward = r.time + r.progress * (d0 - ep.goal_distance())
+        d = self._clearance()
+        if r.obstacle > 0 and d < r.obstacle_distance:
+            reward -= r.obstacle * (1.0 - d / r.obstacle_distance) ** 2
+        terminated = o.done
+        truncated = not terminated and self.decisions >= self.cfg.max_decisions
+        if o.success:
+            reward += r.success
+        elif o.collision:
+            reward += r.collision
+        elif o.timeout or truncated:
+            reward += r.timeout
+        info = self._info(planner_ns / 1e3 if self.measure_time else 0.0)
+        info["truncated_by_decisions"] = truncated
+        return self._observation(), float(reward), bool(terminated), bool(truncated), info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        from adp.sim.render import draw_robot_view
+
+        return draw_robot_view(self)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.sim.close()
+
+    # --- pieces ----------------------------------------------------------------------------
+    def _observation(self) -> np.ndarray:
+        ep = self.episode
+        clip = self.cfg.laser_clip
+        scan = np.minimum(ep.scan, clip) * (2.0 / clip) - 1.0
+        pose = self.sim.pose()
+        v, w = self.sim.velocity()
+        lg = ep.navigator.local_goal((pose[0], pose[1]))
+        goals = []
+        for g in (lg, np.array(geometry.GOAL)):
+            gx, gy = to_robot_frame(g, pose)
+            goals += [min(1.0, math.hypot(gx, gy) / DIST_SCALE), math.atan2(gy, gx) / math.pi]
+        tail = [v / V_SCALE, w / W_SCALE, *goals]
+        obs = np.concatenate([scan, self.prev_action, np.clip(tail, -1.0, 1.0)])
+        return obs.astype(np.float32)
+
+    def _clearance(self) -> float:
+        """Mean footprint clearance (m) of the nearest scan points (the obstacle term's d)."""
+        ranges = self.episode.scan
+        hit = ranges < laser.RANGE_MAX
+        if not np.any(hit):
+            return math.inf
+        ang = laser.ANGLES[hit]
+        r = ranges[hit]
+        px = jackal.LASER_OFFSET_X + r * np.cos(ang)
+        py = r * np.sin(ang)
+        dx = np.maximum(np.abs(px) - HALF_LENGTH, 0.0)
+        dy = np.maximum(np.abs(py) - HALF_WIDTH, 0.0)
+        d = np.hypot(dx, dy)
+        k = min(self.cfg.reward.obstacle_beams, len(d))
+        return float(np.partition(d, k - 1)[:k].mean())
+
+    def _info(self, planner_us: float) -> dict[str, Any]:
+        o = self.episode.outcome
+        choice = self.last_choice
+        return {
+            "success": o.success,
+            "collision": o.collision,
+            "timeout": o.timeout,
+            "time": o.time,
+            "elapsed": self.sim.sim_time,
+            "optimal_time": self.optimal_time,
+            "score": self.episode.score(self.optimal_time) if o.done else 0.0,
+            "world_id": None if self.world is None else self.world.id,
+            "schedule": None if choice is None else choice.params,
+            "dts": None if choice is None else choice.dts.copy(),
+            "planner_us": planner_us,
+            "decisions": self.decisions,
+        }
+
+
+def world_ids_of(directory: Path) -> list[int]:
+    ids = world_ids(directory)
+    if not ids:
+        raise ValueError(f"no worlds in {directory}")
+    return ids

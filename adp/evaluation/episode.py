@@ -1,0 +1,171 @@
+"""One evaluation episode of a named method: the code path shared by ``adp run``, ``adp eval``
+and the benchmarks.
+
+A method runs as ``ADPNav-v0`` driven by a schedule source: a constant action for the
+fixed-schedule methods (uniform or DDP), a policy for the ADP methods (a checkpoint, or the
+built-in ``ddp`` policy: an untrained actor whose output is the DDP schedule, which must
+reproduce DDP bit for bit).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from adp import __version__
+from adp.config.schema import EnvConfig
+from adp.envs.actions import ActionMapping
+from adp.envs.nav_env import ADPNavEnv
+from adp.errors import CheckpointError, EvaluationError
+from adp.evaluation.records import RunRecord
+from adp.methods import Method
+
+BUILTIN_DDP_POLICY = "ddp"
+"""``--policy ddp``: the actor, untrained, that outputs the DDP schedule (the initial policy)."""
+
+PolicyFn = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class PolicySource:
+    """Where a method's actions come from."""
+
+    fn: PolicyFn
+    path: str | None = None
+    version: int | None = None
+
+
+def constant_policy(action: np.ndarray) -> PolicyFn:
+    a = np.asarray(action, dtype=np.float32).copy()
+    return lambda obs: a
+
+
+def initial_actor_policy(mapping: ActionMapping, obs_dim: int) -> PolicyFn:
+    """The untrained actor that outputs the configured initial (DDP) schedule."""
+    from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action
+
+    actor = build_actor(ActorSpec(obs_dim=obs_dim, action_dim=mapping.dim), seed=0)
+    set_initial_action(actor, mapping.initial_action())
+    return PolicyRunner(actor)
+
+
+def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicySource:
+    """The schedule source of `method`: constant for uniform/DDP, a policy for ADP methods."""
+    if not method.needs_policy:
+        if policy is not None:
+            raise EvaluationError(
+                f"method {method.name} has a fixed schedule and takes no --policy"
+            )
+        return PolicySource(constant_policy(env.mapping.initial_action()))
+    if policy is None:
+        raise EvaluationError(
+            f"method {method.name} needs --policy CHECKPOINT (or --policy {BUILTIN_DDP_POLICY} "
+            "for the untrained actor that outputs the DDP schedule)"
+        )
+    obs_dim = int(np.prod(env.observation_space.shape or (0,)))
+    if policy == BUILTIN_DDP_POLICY:
+        return PolicySource(initial_actor_policy(env.mapping, obs_dim), BUILTIN_DDP_POLICY, 0)
+    from adp.checkpoints import load_policy
+    from adp.policy import PolicyRunner
+
+    actor, meta = load_policy(policy)
+    if (meta.spec.obs_dim, meta.spec.action_dim) != (obs_dim, env.mapping.dim):
+        raise CheckpointError(
+            f"{policy}: the policy takes {meta.spec.obs_dim} observations and gives "
+            f"{meta.spec.action_dim} actions, but method {method.name} ({method.action_mode} "
+            f"mode) needs {obs_dim} and {env.mapping.dim}"
+        )
+    return PolicySource(PolicyRunner(actor), str(policy), meta.version)
+
+
+def make_env(
+    method: Method, worlds: str | Path, max_speed: float, env_config: EnvConfig | None = None
+) -> ADPNavEnv:
+    """The environment a method runs in."""
+    cfg = env_config or EnvConfig()
+    return ADPNavEnv(
+        method.planner,
+        method.action_mode,
+        config=cfg,
+        worlds=worlds,
+        max_speed=max_speed,
+        system=method.system,
+    )
+
+
+@dataclass
+class EpisodeResult:
+    """A finished episode: its record plus what a drawing needs."""
+
+    record: RunRecord
+    poses: np.ndarray
+    plans: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    """Every `plan_every`-th chosen plan as (world xy (N+1, 2), dts)."""
+    wall_s: float = 0.0
+    sim_s: float = 0.0
+    outcome: str = ""
+
+
+def run_episode(
+    env: ADPNavEnv,
+    method: Method,
+    source: PolicySource,
+    *,
+    world_dir_name: str,
+    world_id: int,
+    seed: int,
+    plan_every: int = 0,
+) -> EpisodeResult:
+    """Run one episode to its end and return its record (BARN rules, score)."""
+    from adp.sim.navigation import to_world_frame
+
+    t0 = time.perf_counter()
+    obs, info = env.reset(seed=seed, options={"world_id": world_id})
+    plans: list[tuple[np.ndarray, np.ndarray]] = []
+    us_max = 0.0
+    steps = 0
+    while True:
+        action = source.fn(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        ep = env.episode
+        us_max = max(us_max, ep.planner_ns_max / 1e3)
+        if plan_every and steps % plan_every == 0 and ep.last is not None:
+            xy = to_world_frame(ep.last.result.best_trajectory[:, :2], ep.last.pose)
+            plans.append((xy, info["dts"]))
+        if terminated or truncated:
+            break
+    ep = env.episode
+    o = ep.outcome
+    # Running out of decisions is a timeout by the BARN rules.
+    timeout = o.timeout or (not o.success and not o.collision)
+    rec = RunRecord(
+        method=method.name,
+        world_dir=world_dir_name,
+        world_id=int(world_id),
+        max_speed=float(env.cfg.max_speed),
+        seed=int(seed),
+        success=o.success,
+        collision=o.collision,
+        timeout=timeout,
+        time_s=float(o.time),
+        optimal_time_s=float(env.optimal_time),
+        score=ep.score(env.optimal_time),
+        planner_us_mean=float(ep.planner_us_mean),
+        planner_us_max=float(us_max),
+        policy_path=source.path,
+        policy_version=source.version,
+        software_version=__version__,
+    )
+    return EpisodeResult(
+        record=rec,
+        poses=np.asarray(env.trajectory),
+        plans=plans,
+        wall_s=time.perf_counter() - t0,
+        sim_s=env.sim.sim_time,
+        outcome="success" if o.success else "collision" if o.collision else "timeout",
+    )

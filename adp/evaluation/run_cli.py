@@ -1,0 +1,197 @@
+"""``adp run`` (one episode, printed and drawn) and ``adp eval`` (many, to a results file)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from adp.errors import EvaluationError as EvalError
+from adp.errors import WorldError
+from adp.evaluation.cli import _float_list, parse_ids
+
+
+def _worlds(args: argparse.Namespace) -> tuple[Path, str, list[int]]:
+    """(directory, name for the records, world ids) from --worlds/--split/--ids/--id."""
+    from adp.worlds.layout import default_world_dir, official_world_dir, world_ids
+
+    split = getattr(args, "split", None)
+    if split is not None:
+        official = official_world_dir()
+        if official is None:
+            raise EvalError(
+                f"--split {split} needs the official BARN worlds: set ADP_BARN_DIR "
+                "(or pass --worlds DIR with --ids)"
+            )
+        from adp.worlds.splits import split_ids
+
+        directory, name, ids = official, "barn", split_ids(split)
+    else:
+        directory = Path(args.worlds) if args.worlds else default_world_dir()
+        if not (directory / "grid_files").is_dir():
+            raise WorldError(f"{directory}: not a world directory (no grid_files/)")
+        official = official_world_dir()
+        same = official is not None and directory.resolve() == official.resolve()
+        name = "barn" if same else str(args.worlds or directory)
+        ids = world_ids(directory)
+    chosen = getattr(args, "ids", None)
+    if chosen:
+        missing = sorted(set(chosen) - set(world_ids(directory)))
+        if missing:
+            raise WorldError(f"{directory}: no worlds with ids {missing}")
+        if split is not None:
+            outside = sorted(set(chosen) - set(ids))
+            if outside:
+                raise EvalError(f"world ids {outside} are not in the {split} split")
+        ids = list(chosen)
+    return directory, name, ids
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from adp.evaluation.episode import make_env, policy_source, run_episode
+    from adp.evaluation.runner import eval_env_config
+    from adp.methods import get_method
+
+    try:
+        method = get_method(args.method)
+    except ValueError as exc:
+        raise EvalError(str(exc)) from None
+    directory, name, _ = _worlds(argparse.Namespace(worlds=args.worlds, split=None, ids=[args.id]))
+    env = make_env(method, directory, args.max_speed, eval_env_config(None))
+    try:
+        source = policy_source(method, env, args.policy)
+        res = run_episode(
+            env,
+            method,
+            source,
+            world_dir_name=name,
+            world_id=args.id,
+            seed=args.seed,
+            plan_every=4 if args.image else 0,
+        )
+        grid = env.world.grid if env.world is not None else None
+    finally:
+        env.close()
+    r = res.record
+    print(
+        f"{method.name} world {name}#{r.world_id} at {r.max_speed:g} m/s, seed {r.seed}: "
+        f"{res.outcome.upper()}\n"
+        f"  time {r.time_s:.2f} s (optimal {r.optimal_time_s:.2f} s), score {r.score:.3f}\n"
+        f"  planner {r.planner_us_mean:.0f} us mean, {r.planner_us_max:.0f} us max per cycle\n"
+        f"  {res.sim_s:.1f} s simulated in {res.wall_s:.2f} s wall "
+        f"({res.sim_s / max(res.wall_s, 1e-9):.0f}x real time)"
+    )
+    if args.image and grid is not None:
+        from adp.sim.render import draw_episode
+
+        img = draw_episode(grid, res.poses, plans=res.plans, outcome=res.outcome)
+        Path(args.image).parent.mkdir(parents=True, exist_ok=True)
+        img.save(args.image)
+        print(f"  drawing: {args.image}")
+    return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from adp.evaluation.runner import EvalPlan, run_eval
+    from adp.methods import get_method
+
+    try:
+        get_method(args.method)
+    except ValueError as exc:
+        raise EvalError(str(exc)) from None
+    if args.worlds is None and args.split is None:
+        args.worlds = None  # the default worlds
+    directory, name, ids = _worlds(args)
+    plan = EvalPlan(
+        method=args.method,
+        world_dir=directory,
+        world_dir_name=name,
+        world_ids=tuple(ids),
+        max_speeds=tuple(args.max_speed),
+        runs=args.runs,
+        base_seed=args.seed,
+        policy=args.policy,
+    )
+    if args.slurm:
+        return _submit_slurm(args, plan)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    new = run_eval(plan, out, workers=args.workers)
+    ok = sum(r.success for r in new)
+    print(f"{len(new)} new runs written to {out} ({ok} successes)", file=sys.stderr)
+    return 0
+
+
+def _submit_slurm(args: argparse.Namespace, plan: object) -> int:
+    """Hand the evaluation to the registered SLURM launcher (``adp.launchers`` entry point),
+    so that adp/ never imports cluster/."""
+    from importlib.metadata import entry_points
+
+    eps = [e for e in entry_points(group="adp.launchers") if e.name == "slurm-eval"]
+    if not eps:
+        raise EvalError("no SLURM launcher is installed (entry point adp.launchers:slurm-eval)")
+    return int(eps[0].load()(args, plan))
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--method", required=True, help="method name as in the paper, e.g. MPPI-DDP, DDP, ADP"
+    )
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="policy checkpoint (.pt) for the ADP methods; 'ddp' = the untrained actor that "
+        "outputs the DDP schedule",
+    )
+    p.add_argument("--seed", type=int, default=0, help="run seed (eval: seed of the first run)")
+
+
+def register_run(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "run",
+        help="run one navigation episode, print its outcome and draw it",
+        description="Run one BARN episode of a method: outcome, time, optimal time, score, "
+        "planner microseconds; --image draws the trajectory over the world.",
+    )
+    _add_common(p)
+    p.add_argument("--worlds", default=None, help="world directory (default: the default worlds)")
+    p.add_argument("--id", type=int, default=0, help="world id in the directory (default 0)")
+    p.add_argument(
+        "--max-speed", type=float, default=1.5, help="maximum linear speed, m/s (default 1.5)"
+    )
+    p.add_argument("--image", default=None, help="write a PNG of the trajectory over the world")
+    p.set_defaults(func=cmd_run)
+
+
+def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "eval",
+        help="evaluate a method over worlds, speeds and seeds into a JSONL results file",
+        description="Run --runs runs per world and max speed in --workers processes, appending "
+        "one JSON line per run to --out; rerunning with the same --out skips recorded runs.",
+    )
+    _add_common(p)
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--worlds", default=None, help="world directory (default: the default worlds)"
+    )
+    where.add_argument(
+        "--split",
+        choices=("train", "test", "hard50", "all"),
+        default=None,
+        help="a split of the official BARN worlds (needs ADP_BARN_DIR or ../shared/barn)",
+    )
+    p.add_argument(
+        "--ids", type=parse_ids, default=None, help="only these world ids, e.g. 0,6,12 or 10-20"
+    )
+    p.add_argument(
+        "--max-speed",
+        type=_float_list,
+        default=[1.5],
+        help="comma-separated maximum speeds, m/s (default 1.5)",
+    )
+    p.add_argument("--runs", type=int, default=20, help="runs per world and speed (default 20)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--out", required=True, help="results file (JSON lines), appended to")
+    p.add_argument("--slurm", action="store_true", help="submit as a SLURM array job instead")
+    p.set_defaults(func=cmd_eval)

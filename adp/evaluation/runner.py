@@ -1,0 +1,205 @@
+"""``adp eval``: many runs of one method over worlds, speeds and seeds, in K worker processes.
+
+The parent process owns the results file (one ``ResultsWriter``: locked, fsynced appends) and
+hands out runs; each worker keeps one environment per max speed and returns one record per
+run, so memory stays bounded however many runs there are.  A rerun with the same ``--out``
+skips the runs already recorded: a killed evaluation loses only the runs in flight.
+
+Run seeds: run r (0-based) of a world uses seed ``base_seed + r``; the same seed gives the same
+run (laser noise, sampling, start perturbation).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, TextIO
+
+from adp.config.schema import EnvConfig
+from adp.errors import EvaluationError
+from adp.evaluation.episode import make_env, policy_source, run_episode
+from adp.evaluation.records import RunKey, RunRecord
+from adp.evaluation.results_file import ResultsWriter, recorded_keys
+from adp.methods import get_method
+
+
+@dataclass(frozen=True)
+class EvalPlan:
+    """What to evaluate."""
+
+    method: str
+    world_dir: Path
+    world_dir_name: str
+    """How records name the world directory ("barn" for the official copy)."""
+    world_ids: tuple[int, ...]
+    max_speeds: tuple[float, ...]
+    runs: int
+    base_seed: int = 0
+    policy: str | None = None
+    env: EnvConfig | None = None
+
+    def tasks(self) -> list[tuple[int, float, int]]:
+        """(world id, max speed, seed) of every run, world-major."""
+        return [
+            (w, s, self.base_seed + r)
+            for s in self.max_speeds
+            for w in self.world_ids
+            for r in range(self.runs)
+        ]
+
+
+def eval_env_config(cfg: EnvConfig | None) -> EnvConfig:
+    """Evaluation runs until the BARN outcome: decisions never cut an episode short."""
+    c = cfg or EnvConfig()
+    need = math.ceil((c.timeout + 10.0) / c.decision_period)
+    return replace(c, max_decisions=max(c.max_decisions, need))
+
+
+# --- worker side ----------------------------------------------------------------------------
+_worker: dict[str, Any] = {}
+
+
+def _init_worker(plan: EvalPlan, threads: int) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+    try:
+        import torch
+
+        torch.set_num_threads(threads)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+    _worker.clear()
+    _worker["plan"] = plan
+    _worker["envs"] = {}
+
+
+def _run_task(task: tuple[int, float, int]) -> RunRecord:
+    plan: EvalPlan = _worker["plan"]
+    world_id, speed, seed = task
+    envs: dict[float, Any] = _worker["envs"]
+    method = get_method(plan.method)
+    if speed not in envs:
+        env = make_env(method, plan.world_dir, speed, eval_env_config(plan.env))
+        envs[speed] = (env, policy_source(method, env, plan.policy))
+    env, source = envs[speed]
+    res = run_episode(
+        env, method, source, world_dir_name=plan.world_dir_name, world_id=world_id, seed=seed
+    )
+    return res.record
+
+
+# --- parent side ----------------------------------------------------------------------------
+class Progress:
+    """One status line: done/total, ETA and the running success rate."""
+
+    def __init__(self, total: int, done: int, stream: TextIO | None = None) -> None:
+        self.total, self.done = total, done
+        self.stream: TextIO = stream if stream is not None else sys.stderr
+        self.new = 0
+        self.successes = 0
+        self.t0 = time.monotonic()
+        self.tty = self.stream.isatty()
+        self._last = 0.0
+
+    def update(self, rec: RunRecord) -> None:
+        self.done += 1
+        self.new += 1
+        self.successes += rec.success
+        now = time.monotonic()
+        if self.tty or now - self._last >= 10.0 or self.done == self.total:
+            self._last = now
+            self.stream.write(("\r" if self.tty else "") + self.line() + ("" if self.tty else "\n"))
+            self.stream.flush()
+
+    def line(self) -> str:
+        el = time.monotonic() - self.t0
+        rate = self.new / el if el > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        succ = 100.0 * self.successes / max(1, self.new)
+        eta_s = "?" if not math.isfinite(eta) else f"{eta / 60:.1f} min"
+        return (
+            f"eval {self.done}/{self.total} runs  success {succ:.1f}%  "
+            f"{rate * 60:.1f} runs/min  ETA {eta_s}"
+        )
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+
+
+def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], int]:
+    """Runs of `plan` not yet in `out`, and how many are."""
+    done = recorded_keys(out)
+    policy_version = _policy_version(plan)
+    todo = []
+    for w, s, seed in plan.tasks():
+        key = RunKey(
+            plan.method, plan.world_dir_name, w, float(s), seed, plan.policy, policy_version
+        )
+        if key not in done:
+            todo.append((w, s, seed))
+    return todo, len(plan.tasks()) - len(todo)
+
+
+def _policy_version(plan: EvalPlan) -> int | None:
+    if plan.policy is None:
+        return None
+    if plan.policy == "ddp":
+        return 0
+    from adp.checkpoints import load_policy
+
+    return load_policy(plan.policy)[1].version
+
+
+def run_eval(
+    plan: EvalPlan, out: Path, *, workers: int = 1, stream: TextIO | None = None
+) -> list[RunRecord]:
+    """Run every pending run of `plan`, appending to `out`; returns the new records."""
+    out_stream: TextIO = stream if stream is not None else sys.stderr
+    method = get_method(plan.method)  # fail fast, before any process starts
+    if method.needs_policy and plan.policy is None:
+        raise EvaluationError(f"method {method.name} needs --policy CHECKPOINT (or --policy ddp)")
+    if not method.needs_policy and plan.policy is not None:
+        raise EvaluationError(f"method {method.name} has a fixed schedule and takes no --policy")
+    todo, done = pending(plan, out)
+    total = done + len(todo)
+    progress = Progress(total, done, out_stream)
+    if done:
+        out_stream.write(
+            f"eval: {done} of {total} runs already in {out}; running the other {len(todo)}\n"
+        )
+    new: list[RunRecord] = []
+    if not todo:
+        return new
+    with ResultsWriter(out) as writer:
+        for rec in _results(plan, todo, workers):
+            writer.append(rec)
+            new.append(rec)
+            progress.update(rec)
+    progress.close()
+    return new
+
+
+def _results(
+    plan: EvalPlan, todo: Sequence[tuple[int, float, int]], workers: int
+) -> Iterator[RunRecord]:
+    if workers <= 1:
+        _init_worker(plan, 1)
+        try:
+            for t in todo:
+                yield _run_task(t)
+        finally:
+            for env, _ in _worker.get("envs", {}).values():
+                env.close()
+            _worker.clear()
+        return
+    ctx = mp.get_context("spawn")  # pybullet clients and torch threads do not survive fork well
+    with ctx.Pool(
+        workers, initializer=_init_worker, initargs=(plan, 1), maxtasksperchild=200
+    ) as pool:
+        yield from pool.imap_unordered(_run_task, todo, chunksize=1)

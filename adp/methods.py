@@ -1,0 +1,75 @@
+"""The paper's navigation methods by name: which planner, where its schedule comes from, and
+whether the standalone navigation system's modes run around it.
+
+Every method runs through ``ADPNav-v0``: a fixed-schedule method is the environment driven by
+a constant action (the uniform baseline is the ``fixed`` mode's initial action, 20 steps of
+0.1 s; DDP is the ``decremental`` mode's initial action, T = 2, N = 20, p = 1.7, alpha = 0),
+an ADP method by a policy checkpoint.  So ADP with a policy that outputs the DDP schedule is
+the very same computation as DDP, and reproduces its runs bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
+from adp.planning.planners import make_planner
+from adp.sim.navigation import Controller, PlannerController
+
+ScheduleSource = Literal["uniform", "ddp", "policy"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """One navigation method of the paper."""
+
+    name: str
+    planner: str
+    """Planner kind: dwa, mppi, log_mppi or ddp (the DDP sampler)."""
+    schedule: ScheduleSource
+    system: bool
+    """The standalone DDP/ADP navigation system (modes and recovery) around the planner."""
+    action_mode: str
+    """The environment action mode that expresses the schedule."""
+
+    @property
+    def needs_policy(self) -> bool:
+        return self.schedule == "policy"
+
+
+def _build() -> dict[str, Method]:
+    out: dict[str, Method] = {}
+    for base, kind in (("DWA", "dwa"), ("MPPI", "mppi"), ("Log-MPPI", "log_mppi")):
+        out[base] = Method(base, kind, "uniform", False, "fixed")
+        out[f"{base}-DDP"] = Method(f"{base}-DDP", kind, "ddp", False, "decremental")
+        out[f"{base}-ADP"] = Method(f"{base}-ADP", kind, "policy", False, "decremental")
+    out["DDP"] = Method("DDP", "ddp", "ddp", True, "decremental")
+    out["ADP"] = Method("ADP", "ddp", "policy", True, "decremental")
+    for name, mode in zip(
+        ABLATION_MODEL_NAMES, ("unconstrained", "decremental", "incremental"), strict=True
+    ):
+        out[name] = Method(name, "ddp", "policy", True, mode)
+    assert set(METHOD_NAMES) <= set(out), "every table method has a definition"
+    return out
+
+
+METHODS: dict[str, Method] = _build()
+
+
+def get_method(name: str) -> Method:
+    """The method called `name` (the paper's spelling); ValueError listing the known names."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; known methods: {', '.join(METHODS)}") from None
+
+
+def make_controller(planner: str, *, system: bool, seed: int = 0) -> Controller:
+    """The local controller: the plain planner, or the standalone system's mode machine."""
+    p = make_planner(planner, seed=seed)
+    if system:
+        from adp.sim.ddp_system import DDPSystem
+
+        return DDPSystem(p)
+    return PlannerController(p)

@@ -1,0 +1,402 @@
+"""The closed navigation loop: the robot-side stack driving the simulated Jackal under BARN rules.
+
+The stack knows only what its laser shows and its odometry (pose and velocity, which the
+simulation reports as wheel odometry would): each scan goes into an occupancy map
+(``OccupancyMap``, C core), a global A* runs on that map at least once a second, the local goal
+is taken at a lookahead along that path, and the local controller plans at 20 Hz on the latest
+scan.  Nothing here reads the true world grid; only the simulation does.
+
+``Navigator`` is the robot side; ``Episode`` adds the simulation and the episode rules
+(success within 1 m of the goal, any contact is a collision, the clock starts once the robot
+has moved 0.1 m, timeout).  The local controller is pluggable (``Controller``): a plain planner
+for DWA/MPPI/Log-MPPI and their DDP/ADP variants, or the standalone DDP system's mode machine.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from adp.evaluation.score import run_score
+from adp.planning.global_planner import MapSettings, OccupancyMap, lookahead_point
+from adp.planning.planners import Planner, PlanResult
+from adp.planning.scan import Scan
+from adp.sim import jackal, laser
+from adp.sim.simulation import Simulation
+from adp.worlds import geometry
+
+LASER_INCREMENT = (laser.ANGLE_MAX - laser.ANGLE_MIN) / (laser.N_BEAMS - 1)
+
+
+def make_scan(ranges: np.ndarray) -> Scan:
+    """The planners' view of one simulated laser scan (same beam layout as adp.sim.laser)."""
+    return Scan(
+        ranges=ranges,
+        angle_min=laser.ANGLE_MIN,
+        angle_increment=LASER_INCREMENT,
+        range_min=laser.RANGE_MIN,
+        range_max=laser.RANGE_MAX,
+    )
+
+
+@dataclass(frozen=True)
+class NavSettings:
+    """Settings of the navigation stack and the episode rules."""
+
+    planner_hz: float = 20.0
+    """Local planner rate; one control cycle per period."""
+    replan_period: float = 1.0
+    """Global A* on the robot's map at least this often (s); also whenever the path is lost."""
+    lookahead: float = 2.0
+    """Local goal distance along the global path (m), at most; see ``sight_clearance``."""
+    sight_clearance: float = 0.25
+    """The local goal is pulled back along the path until the straight line from the robot to
+    it passes every mapped obstacle by at least this much (m; footprint half-width 0.215 m):
+    a goal behind a corner would pull the local planner's goal critic into the corner."""
+    sight_step: float = 0.25
+    """Spacing (m) of the candidate local goals along the path."""
+    inflation: float = 0.3
+    """Obstacle inflation of the global A* (m); the footprint half-width is 0.215 m."""
+    max_speed: float = 1.5
+    """Maximum linear speed (m/s); the evaluation uses 1.0, 1.5 and 2.0."""
+    timeout: float = geometry.TIMEOUT_S
+    """Episode time limit (s of simulated time on the BARN clock)."""
+    perturb_start: bool = True
+    """Perturb the start pose slightly (seeded), as runs differ by seed."""
+    map: MapSettings = field(default_factory=MapSettings)
+
+    def __post_init__(self) -> None:
+        for name in (
+            "planner_hz",
+            "replan_period",
+            "lookahead",
+            "sight_step",
+            "max_speed",
+            "timeout",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"NavSettings.{name} must be a finite number > 0, got {v!r}")
+        for name in ("inflation", "sight_clearance"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"NavSettings.{name} must be a finite number >= 0, got {v!r}")
+
+    @property
+    def cycle(self) -> float:
+        return 1.0 / self.planner_hz
+
+
+@dataclass(frozen=True)
+class Situation:
+    """What the local controller is given each cycle (robot frame unless said otherwise)."""
+
+    scan: Scan
+    goal: tuple[float, float]
+    """Local goal in the robot frame."""
+    state: tuple[float, float]
+    """Measured (v, w)."""
+    prev_cmd: tuple[float, float]
+    dts: np.ndarray
+    """The dynamics schedule of this cycle."""
+    max_speed: float
+    t: float
+    """Simulated time (s) since the episode began."""
+    pose: tuple[float, float, float]
+    """World-frame pose, for controllers that keep their own history (stuck detection)."""
+
+
+class Controller(Protocol):
+    """A local controller: one command per cycle."""
+
+    planner: Planner
+
+    def reset(self, seed: int) -> None: ...
+
+    def command(self, s: Situation) -> tuple[float, float, PlanResult]: ...
+
+
+class PlannerController:
+    """The plain local planner: command = the planner's output (DWA, MPPI, Log-MPPI, DDP sampler)."""
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+
+    def reset(self, seed: int) -> None:
+        self.planner.reset(seed)
+
+    def command(self, s: Situation) -> tuple[float, float, PlanResult]:
+        r = self.planner.plan(
+            s.scan, s.goal, s.state, s.dts, max_speed=s.max_speed, prev_cmd=s.prev_cmd
+        )
+        return r.v, r.w, r
+
+
+def to_robot_frame(xy: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+    """World points (..., 2) into the frame of the robot at `pose`."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = np.asarray(xy, dtype=np.float64) - (x, y)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def to_world_frame(xy: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
+    """Robot-frame points (..., 2) at `pose` into the world frame."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    p = np.asarray(xy, dtype=np.float64)
+    return np.stack([x + c * p[..., 0] - s * p[..., 1], y + s * p[..., 0] + c * p[..., 1]], axis=-1)
+
+
+class Navigator:
+    """The robot side: map from scans, global path, local goal, local controller."""
+
+    def __init__(self, controller: Controller, settings: NavSettings | None = None) -> None:
+        self.controller = controller
+        self.settings = settings or NavSettings()
+        self.map = OccupancyMap(self.settings.map)
+        self.goal = np.array(geometry.GOAL, dtype=np.float64)
+        self.path: np.ndarray | None = None
+        self._last_replan = -math.inf
+        self.replans = 0
+
+    def reset(self, seed: int) -> None:
+        self.map.reset()
+        self.path = None
+        self._last_replan = -math.inf
+        self.replans = 0
+        self.controller.reset(seed)
+
+    def observe(self, ranges: np.ndarray, pose: tuple[float, float, float], t: float) -> None:
+        """Integrate a scan taken at `pose` and replan the global path when due."""
+        x, y, yaw = pose
+        lx = x + jackal.LASER_OFFSET_X * math.cos(yaw)
+        ly = y + jackal.LASER_OFFSET_X * math.sin(yaw)
+        self.map.update(
+            ranges,
+            laser.ANGLE_MIN,
+            LASER_INCREMENT,
+            laser.RANGE_MIN,
+            laser.RANGE_MAX,
+            (lx, ly, yaw),
+        )
+        if self.path is None or t - self._last_replan >= self.settings.replan_period:
+            self.replan((x, y), t)
+
+    def replan(self, xy: tuple[float, float], t: float) -> None:
+        """A* on the robot's map; with less inflation when the full one leaves no way through."""
+        goal = (float(self.goal[0]), float(self.goal[1]))
+        self._last_replan = t
+        self.replans += 1
+        for inflation in (self.settings.inflation, 0.5 * self.settings.inflation, 0.0):
+            path = self.map.plan(xy, goal, inflation)
+            if path is not None:
+                self.path = path
+                return
+        self.path = None  # the map shows no way at all: head for the goal directly
+
+    def local_goal(self, xy: tuple[float, float]) -> np.ndarray:
+        """World-frame local goal: the farthest point along the global path, up to the
+        lookahead, that the robot sees past every mapped obstacle with ``sight_clearance``
+        (the nearest candidate when none does); the goal itself when there is no path."""
+        if self.path is None or len(self.path) < 2:
+            return self.goal.copy()
+        st = self.settings
+        n = max(1, int(math.ceil(st.lookahead / st.sight_step - 1e-9)))
+        dists = np.minimum(st.lookahead, st.sight_step * np.arange(1, n + 1))
+        cands = np.array([lookahead_point(self.path, xy, float(d))[0] for d in dists])
+        if st.sight_clearance <= 0:
+            return cands[-1]
+        obst = self._obstacles_near(xy, st.lookahead + st.sight_clearance)
+        if len(obst) == 0:
+            return cands[-1]
+        p = np.asarray(xy, dtype=np.float64)
+        # obstacles the robot already stands next to cannot be passed any wider
+        obst = obst[np.hypot(*(obst - p).T) > st.sight_clearance]
+        if len(obst) == 0:
+            return cands[-1]
+        seg = cands - p  # (n, 2)
+        len2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
+        rel = obst - p  # (m, 2)
+        t = np.clip(rel @ seg.T / len2, 0.0, 1.0)  # (m, n)
+        dx = rel[:, None, 0] - t * seg[None, :, 0]
+        dy = rel[:, None, 1] - t * seg[None, :, 1]
+        clear = np.hypot(dx, dy).min(axis=0)
+        ok = np.nonzero(clear >= st.sight_clearance)[0]
+        return cands[ok[-1]] if len(ok) else cands[0]
+
+    def _obstacles_near(self, xy: tuple[float, float], radius: float) -> np.ndarray:
+        """Centres (m, 2) of the mapped obstacle cells within `radius` (square window) of xy."""
+        m = self.map
+        ms = m.settings
+        i0, j0 = m.cell_of(xy[0] - radius, xy[1] - radius)
+        i1, j1 = m.cell_of(xy[0] + radius, xy[1] + radius)
+        i0, j0 = max(i0, 0), max(j0, 0)
+        i1, j1 = min(i1 + 1, ms.shape[0]), min(j1 + 1, ms.shape[1])
+        if i0 >= i1 or j0 >= j1:
+            return np.zeros((0, 2))
+        occ = np.argwhere(m.logodds[i0:i1, j0:j1] > ms.occupied_threshold)
+        return m.cells_to_xy(occ + (i0, j0)) if len(occ) else np.zeros((0, 2))
+
+    def command(
+        self,
+        ranges: np.ndarray,
+        pose: tuple[float, float, float],
+        state: tuple[float, float],
+        prev_cmd: tuple[float, float],
+        dts: np.ndarray,
+        t: float,
+    ) -> tuple[float, float, PlanResult, np.ndarray]:
+        """One cycle: observe, then the local controller's command; also returns the local goal."""
+        self.observe(ranges, pose, t)
+        lg = self.local_goal((pose[0], pose[1]))
+        g = to_robot_frame(lg, pose)
+        s = Situation(
+            scan=make_scan(ranges),
+            goal=(float(g[0]), float(g[1])),
+            state=state,
+            prev_cmd=prev_cmd,
+            dts=dts,
+            max_speed=self.settings.max_speed,
+            t=t,
+            pose=pose,
+        )
+        v, w, result = self.controller.command(s)
+        return v, w, result, lg
+
+
+@dataclass
+class Outcome:
+    """How an episode ended (BARN rules)."""
+
+    success: bool = False
+    collision: bool = False
+    timeout: bool = False
+    time: float = 0.0
+    """Traversal time on the BARN clock (s): from the first 0.1 m moved to the end."""
+
+    @property
+    def done(self) -> bool:
+        return self.success or self.collision or self.timeout
+
+    @property
+    def label(self) -> str:
+        return (
+            "success"
+            if self.success
+            else "collision"
+            if self.collision
+            else "timeout"
+            if self.timeout
+            else "running"
+        )
+
+
+@dataclass(frozen=True)
+class CycleInfo:
+    """What one control cycle did."""
+
+    pose: tuple[float, float, float]
+    """Pose at the start of the cycle (when the scan was taken)."""
+    command: tuple[float, float]
+    local_goal: np.ndarray
+    result: PlanResult
+    planner_ns: int
+    """Wall time of the local controller call, scan-grid build included."""
+    scan: np.ndarray
+
+
+class Episode:
+    """One BARN episode: a Simulation, a Navigator and the rules; step with cycle(dts)."""
+
+    def __init__(
+        self,
+        sim: Simulation,
+        controller: Controller,
+        settings: NavSettings | None = None,
+    ) -> None:
+        self.sim = sim
+        self.settings = settings or NavSettings()
+        self.navigator = Navigator(controller, self.settings)
+        self.outcome = Outcome()
+        self.start = (0.0, 0.0, 0.0)
+        self.clock_start: float | None = None
+        self.prev_cmd = (0.0, 0.0)
+        self.planner_ns_total = 0
+        self.planner_ns_max = 0
+        self.cycles = 0
+        self.last: CycleInfo | None = None
+        self.scan = np.full(laser.N_BEAMS, laser.RANGE_MAX)
+
+    def reset(self, grid: np.ndarray, seed: int) -> np.ndarray:
+        """Load `grid`, put the robot at the (perturbed) start, reseed everything; first scan."""
+        self.sim.load_world(grid)
+        self.start = self.sim.reset(seed=seed, perturb=self.settings.perturb_start)
+        self.navigator.reset(seed)
+        self.outcome = Outcome()
+        self.clock_start = None
+        self.prev_cmd = (0.0, 0.0)
+        self.planner_ns_total = self.planner_ns_max = self.cycles = 0
+        self.last = None
+        self.scan = self.sim.scan()
+        return self.scan
+
+    @property
+    def t(self) -> float:
+        return self.sim.sim_time
+
+    def goal_distance(self) -> float:
+        x, y, _ = self.sim.pose()
+        return math.hypot(geometry.GOAL[0] - x, geometry.GOAL[1] - y)
+
+    def cycle(self, dts: np.ndarray) -> CycleInfo:
+        """Plan on the latest scan with schedule `dts`, command, advance one cycle, scan again,
+        apply the rules.  The new scan (``self.scan``) is what the next cycle plans on and what
+        an observation shows, so each cycle draws exactly one scan."""
+        if self.outcome.done:
+            raise RuntimeError(f"episode is over ({self.outcome.label}); call reset()")
+        pose = self.sim.pose()
+        ranges = self.scan
+        state = self.sim.velocity()
+        t0 = time.perf_counter_ns()
+        v, w, result, lg = self.navigator.command(ranges, pose, state, self.prev_cmd, dts, self.t)
+        ns = time.perf_counter_ns() - t0
+        self.sim.command(v, w)
+        self.prev_cmd = (v, w)
+        self.sim.step(self.settings.cycle)
+        self.cycles += 1
+        self.planner_ns_total += ns
+        self.planner_ns_max = max(self.planner_ns_max, ns)
+        self._rules()
+        self.scan = self.sim.scan()
+        self.last = CycleInfo(pose, (v, w), lg, result, ns, ranges)
+        return self.last
+
+    def _rules(self) -> None:
+        x, y, _ = self.sim.pose()
+        if (
+            self.clock_start is None
+            and math.hypot(x - self.start[0], y - self.start[1]) >= geometry.CLOCK_START_DISTANCE
+        ):
+            self.clock_start = self.t
+        elapsed = self.t - (self.clock_start if self.clock_start is not None else 0.0)
+        o = self.outcome
+        o.time = elapsed
+        if self.sim.in_collision():
+            o.collision = True
+        elif math.hypot(geometry.GOAL[0] - x, geometry.GOAL[1] - y) <= geometry.SUCCESS_RADIUS:
+            o.success = True
+        elif elapsed >= self.settings.timeout:
+            o.timeout = True
+
+    def score(self, optimal_time: float) -> float:
+        """BARN score of the finished episode."""
+        return run_score(self.outcome.success, self.outcome.time, optimal_time)
+
+    @property
+    def planner_us_mean(self) -> float:
+        return self.planner_ns_total / max(1, self.cycles) / 1e3

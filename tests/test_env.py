@@ -1,0 +1,144 @@
+"""ADPNav-v0: the gymnasium contract, observations, reproducibility, rendering, lifetime."""
+
+from __future__ import annotations
+
+import gc
+import resource
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import adp  # noqa: F401  (registers ADPNav-v0)
+from adp.envs.nav_env import ADPNavEnv
+
+
+def make(worlds, **kw) -> ADPNavEnv:
+    kw.setdefault("planner", "dwa")
+    kw.setdefault("action_mode", "decremental")
+    return ADPNavEnv(worlds=worlds, **kw)
+
+
+def test_registered_on_import(generated_worlds) -> None:
+    env = gym.make("ADPNav-v0", planner="dwa", worlds=generated_worlds)
+    try:
+        assert env.observation_space.shape == (726 + 4,)
+    finally:
+        env.close()
+
+
+def test_passes_gymnasium_env_checker(generated_worlds) -> None:
+    # Wall-clock planner timings are the only non-reproducible part of an info.
+    env = make(generated_worlds, measure_time=False)
+    try:
+        check_env(env, skip_render_check=True)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize(
+    ("mode", "k"), [("fixed", 2), ("decremental", 4), ("incremental", 4), ("unconstrained", 20)]
+)
+def test_observation_layout_per_action_mode(generated_worlds, mode: str, k: int) -> None:
+    env = make(generated_worlds, action_mode=mode)
+    try:
+        obs, info = env.reset(seed=1, options={"world_id": 0})
+        assert obs.shape == (726 + k,) and obs.dtype == np.float32
+        assert env.action_space.shape == (k,)
+        assert np.all(obs >= -1.0) and np.all(obs <= 1.0)
+        a0 = env.mapping.initial_action()
+        np.testing.assert_allclose(obs[720 : 720 + k], a0, atol=1e-6)  # previous action
+        obs2, r, term, trunc, info = env.step(env.action_space.sample())
+        assert np.isfinite(r) and obs2.shape == obs.shape
+        assert info["dts"] is not None and info["planner_us"] > 0
+        for key in ("success", "collision", "timeout", "time", "score", "schedule"):
+            assert key in info
+    finally:
+        env.close()
+
+
+def _rollout(env: ADPNavEnv, seed: int, steps: int) -> tuple[np.ndarray, list[float]]:
+    obs, _ = env.reset(seed=seed, options={"world_id": 1})
+    a = env.mapping.initial_action()
+    rewards = []
+    for _ in range(steps):
+        obs, r, term, trunc, _ = env.step(a)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(env.trajectory), rewards
+
+
+def test_reset_with_seed_reproduces_the_episode_exactly(generated_worlds) -> None:
+    env = make(generated_worlds, planner="mppi")
+    other = make(generated_worlds, planner="mppi")
+    try:
+        t1, r1 = _rollout(env, 5, 12)
+        t2, r2 = _rollout(other, 5, 12)  # another instance, same seed
+        t3, r3 = _rollout(env, 5, 12)  # the same instance after other episodes
+        assert np.array_equal(t1, t2) and r1 == r2
+        assert np.array_equal(t1, t3) and r1 == r3
+        t4, _ = _rollout(env, 6, 12)
+        assert not np.array_equal(t1[-1], t4[-1])
+    finally:
+        env.close()
+        other.close()
+
+
+def test_rgb_array_render_shows_the_robots_view(generated_worlds) -> None:
+    env = make(generated_worlds, render_mode="rgb_array")
+    try:
+        env.reset(seed=0, options={"world_id": 0})
+        env.step(env.mapping.initial_action())
+        img = env.render()
+        assert img is not None and img.ndim == 3 and img.shape[2] == 3 and img.dtype == np.uint8
+        # Trajectory drawn in greens: some pixels are clearly green.
+        g = (img[..., 1].astype(int) - img[..., 0].astype(int) > 60) & (img[..., 2] < 160)
+        assert g.sum() > 5
+    finally:
+        env.close()
+
+
+def test_bad_arguments_are_clear(generated_worlds) -> None:
+    with pytest.raises(ValueError, match="action mode"):
+        make(generated_worlds, action_mode="sideways")
+    with pytest.raises(ValueError, match="render_mode"):
+        make(generated_worlds, render_mode="human")
+    env = make(generated_worlds)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(ValueError, match="4 values"):
+            env.step(np.zeros(3, dtype=np.float32))
+        with pytest.raises(ValueError, match="finite"):
+            env.step(np.array([np.nan, 0, 0, 0], dtype=np.float32))
+    finally:
+        env.close()
+
+
+def _rss_kb() -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
+def test_closing_and_reopening_many_envs_leaks_nothing(generated_worlds) -> None:
+    clients = []
+    env = make(generated_worlds)
+    env.reset(seed=0, options={"world_id": 0})
+    env.close()
+    gc.collect()
+    before = _rss_kb()
+    for i in range(25):
+        env = make(generated_worlds)
+        env.reset(seed=i, options={"world_id": i % 3})
+        env.step(env.mapping.initial_action())
+        clients.append(env.sim.client)
+        env.close()
+    gc.collect()
+    grown_mb = (_rss_kb() - before) / 1024
+    assert all(p.getConnectionInfo(physicsClientId=c)["isConnected"] == 0 for c in clients)
+    assert grown_mb < 60, f"resident memory grew by {grown_mb:.1f} MB over 25 environments"

@@ -1,0 +1,81 @@
+"""The paper's methods: names, schedule sources, and ADP-with-the-DDP-policy == DDP."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adp.envs.actions import ActionMapping
+from adp.errors import EvaluationError
+from adp.evaluation.episode import make_env, policy_source, run_episode
+from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
+from adp.evaluation.runner import eval_env_config
+from adp.methods import METHODS, get_method
+from adp.planning import schedules
+
+
+def test_every_table_method_is_defined() -> None:
+    for name in METHOD_NAMES + ABLATION_MODEL_NAMES:
+        m = get_method(name)
+        assert m.name == name
+    assert get_method("DDP").system and not get_method("MPPI-DDP").system
+    assert get_method("ADP-Unc").action_mode == "unconstrained"
+    assert get_method("ADP-Inc").action_mode == "incremental"
+    assert {m.schedule for m in METHODS.values()} == {"uniform", "ddp", "policy"}
+
+
+def test_unknown_method_lists_the_names() -> None:
+    with pytest.raises(ValueError, match="known methods: DWA, DWA-DDP"):
+        get_method("PPO")
+
+
+def test_fixed_schedules_are_the_papers() -> None:
+    ddp = ActionMapping("decremental").schedule(ActionMapping("decremental").initial_action())
+    assert ddp.params == (2.0, 20.0, 1.7, 0.0)
+    assert np.array_equal(ddp.dts, schedules.ddp(2.0, 20, 1.7))
+    uni = ActionMapping("fixed").schedule(ActionMapping("fixed").initial_action())
+    assert np.array_equal(uni.dts, schedules.uniform(2.0, 20)) and uni.checks_per_step == 1
+
+
+def test_float32_policy_output_reaches_the_ddp_schedule_exactly() -> None:
+    m = ActionMapping("decremental")
+    a32 = m.initial_action().astype(np.float32)
+    assert m.schedule(a32).params == (2.0, 20.0, 1.7, 0.0)
+
+
+def test_unconstrained_actions_are_rescaled_to_the_horizon_cap() -> None:
+    m = ActionMapping("unconstrained")
+    c = m.schedule(np.ones(20))
+    assert abs(c.dts.sum() - 2.0) < 1e-12 and np.allclose(c.dts, 0.1)
+    c = m.schedule(-np.ones(20))
+    assert np.allclose(c.dts, 0.02)
+
+
+@pytest.mark.slow
+def test_adp_with_the_ddp_policy_reproduces_ddp_bit_for_bit(generated_worlds) -> None:
+    results = {}
+    for name, policy in (("DDP", None), ("ADP", "ddp")):
+        method = get_method(name)
+        env = make_env(method, generated_worlds, 2.0, eval_env_config(None))
+        try:
+            src = policy_source(method, env, policy)
+            results[name] = run_episode(env, method, src, world_dir_name="gen", world_id=0, seed=3)
+        finally:
+            env.close()
+    d, a = results["DDP"], results["ADP"]
+    assert len(d.poses) > 100, "the episode must be long enough to mean something"
+    assert np.array_equal(d.poses, a.poses)
+    for f in ("success", "collision", "timeout", "time_s", "score", "optimal_time_s"):
+        assert getattr(d.record, f) == getattr(a.record, f), f
+    assert a.record.policy_path == "ddp" and d.record.policy_path is None
+
+
+def test_policy_methods_need_a_policy_and_fixed_ones_refuse_it(generated_worlds) -> None:
+    env = make_env(get_method("ADP"), generated_worlds, 1.5)
+    try:
+        with pytest.raises(EvaluationError, match="needs --policy"):
+            policy_source(get_method("ADP"), env, None)
+        with pytest.raises(EvaluationError, match="takes no --policy"):
+            policy_source(get_method("DDP"), env, "ddp")
+    finally:
+        env.close()
