@@ -121,6 +121,9 @@ class Heartbeat:
     """SLURM job id (``JobContext.job_id``), None outside SLURM."""
     array_job_id: str | None = None
     array_task_id: int | None = None
+    next_episode: int | None = None
+    """Index the actor's next episode file will get; a restarted actor continues from it, so
+    numbering survives the learner deleting consumed files."""
 
     def __post_init__(self) -> None:
         src = f"heartbeat of actor {self.actor_id!r}"
@@ -141,6 +144,7 @@ class Heartbeat:
         _str("job_id", self.job_id, src, optional=True)
         _str("array_job_id", self.array_job_id, src, optional=True)
         _int("array_task_id", self.array_task_id, src, optional=True)
+        _int("next_episode", self.next_episode, src, optional=True)
 
     @classmethod
     def start(

@@ -136,3 +136,55 @@ def _resume(args: argparse.Namespace) -> int:
 
     resume_run(args.run_dir, dry_run=args.dry_run)
     return 0
+
+
+def register_local(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "local",
+        help="train on this machine: one learner and the actors as local processes",
+        description=(
+            "The local debug mode: starts `adp learner` and `adp actor` as subprocesses with the "
+            "same commands and run-directory layout a SLURM run uses, shows a status line, and "
+            "stops everything cleanly on Ctrl-C or when the budget is spent."
+        ),
+    )
+    p.add_argument(
+        "--config", required=True, metavar="CONFIG", help="the run's config file (configs/*.yaml)"
+    )
+    p.add_argument(
+        "--actors", type=int, metavar="N", help="actor processes (default: local.actors)"
+    )
+    p.add_argument(
+        "--budget",
+        metavar="DURATION",
+        help="wall-clock budget, e.g. 90s, 10m (default: local.budget)",
+    )
+    p.add_argument(
+        "--run-dir", type=Path, metavar="DIR", help="run directory (default: <run.root>/<run.name>)"
+    )
+    p.add_argument("overrides", metavar="OVERRIDES", nargs="*", help=OVERRIDES_HELP)
+    p.set_defaults(func=_local)
+
+
+def _local(args: argparse.Namespace) -> int:
+    from adp.config import load_config
+    from adp.config.units import parse_duration
+    from adp.errors import ConfigError
+    from adp.rundir import RunDir
+    from cluster.local import run_local
+
+    overrides = list(args.overrides)
+    if args.actors is not None:
+        if args.actors < 1:
+            raise ConfigError(f"--actors {args.actors}: need at least one actor")
+        overrides.append(f"local.actors={args.actors}")
+        overrides.append(f"actors.count={args.actors}")
+    config = load_config(args.config, overrides)
+    budget = None
+    if args.budget is not None:
+        try:
+            budget = parse_duration(args.budget)
+        except ValueError as exc:
+            raise ConfigError(f"--budget {args.budget!r}: {exc}") from None
+    run_path = args.run_dir or RunDir.default_path(config)
+    return run_local(config, run_path, budget=budget)

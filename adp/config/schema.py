@@ -326,11 +326,12 @@ class LearnerConfig:
     max_updates: int = opt(
         0, "Stop after this many updates (0: until stopped or out of time).", ge=0
     )
-    feature_extractor: Literal["mlp", "cnn"] = opt(
-        "mlp", "Feature extractor of actor and critics over the laser scan."
+    feature_extractor: Literal["pool_mlp", "conv1d"] = opt(
+        "pool_mlp",
+        "Actor's feature extractor over the scan: pool_mlp (min-pooled sectors + MLP) or conv1d.",
     )
     feature_hidden: tuple[int, ...] = opt(
-        (512, 512), "Hidden layer widths of the feature extractor.", ge=1
+        (256, 256), "Hidden layer widths of the actor's feature extractor (then one tanh layer).", ge=1
     )
     critic_hidden: tuple[int, ...] = opt(
         (512, 256), "Hidden layer widths of each critic head (then one output unit).", ge=1

@@ -1,0 +1,274 @@
+"""An actor process: episodes with the latest policy into transition files (``adp actor``).
+
+The loop (paper, "Training Configuration"): load the newest published policy (before the first
+checkpoint, the initial policy: the DDP schedule), run at most ``episodes_per_policy`` episodes
+with Gaussian exploration noise on the actor's own worlds, write each as one MCAP file (temp
+name, renamed when complete), then wait with backoff until a newer version appears.
+
+SIGTERM or SIGUSR1 (SLURM preemption, time limit) stop it at once: the episode in flight is
+discarded (its temp file removed), the heartbeat says ``stopped``, exit 0.  A restarted actor
+continues its episode numbering from its files and heartbeat, never overwriting anything.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+
+from actors.exploration import noise_std
+from adp.checkpoints import load_latest, read_latest
+from adp.config.schema import Config
+from adp.envs.nav_env import ADPNavEnv
+from adp.evaluation.score import run_score
+from adp.fileio import read_json, remove_stale_temps
+from adp.jobenv import JobContext
+from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action
+from adp.rundir import RunDir, parse_episode_name
+from adp.runstate import Heartbeat, write_heartbeat
+from adp.sim.navigation import to_world_frame
+from adp.transport import EpisodeWriter
+from adp.worlds.layout import default_world_dir
+from adp.worlds.splits import split_ids
+
+
+class Stop(Exception):
+    """Raised from the signal handler: stop at once."""
+
+
+@dataclass
+class Policy:
+    act: PolicyRunner
+    version: int
+    """0 is the initial policy (nothing published yet)."""
+    updates: int
+
+
+def assigned_worlds(cfg: Config, actor_id: int) -> tuple[Path, list[int]]:
+    """The actor's fixed set of training worlds: round robin over the run's world list."""
+    directory = default_world_dir() if cfg.run.worlds == "default" else Path(cfg.run.worlds)
+    ids = list(cfg.run.world_ids) if cfg.run.world_ids else _split(cfg, directory)
+    count = cfg.actors.count
+    mine = ids[actor_id % count :: count] if count <= len(ids) else [ids[actor_id % len(ids)]]
+    return directory, mine
+
+
+def _split(cfg: Config, directory: Path) -> list[int]:
+    from adp.worlds.layout import official_world_dir, world_ids
+
+    official = official_world_dir()
+    if official is not None and directory.resolve() == official.resolve():
+        return split_ids(cfg.run.split)
+    return world_ids(directory)  # a generated or custom set: every world trains
+
+
+def next_episode_index(rd: RunDir, actor_id: int) -> int:
+    """One past the highest index this actor ever used: its files still there (temporaries
+    included), quarantined ones, and the heartbeat's ``next_episode`` (which outlives the
+    files the learner consumed and deleted)."""
+    best = -1
+    prefix = f"{rd.actor_transitions_dir(actor_id).name}-"
+    folders = ((rd.actor_transitions_dir(actor_id), ""), (rd.quarantine_dir, prefix))
+    for folder, owner in folders:
+        if not folder.is_dir():
+            continue
+        for f in folder.iterdir():
+            name = f.name.lstrip(".")
+            if not name.startswith(owner):
+                continue
+            n = parse_episode_name(name[len(owner) :].split(".mcap")[0] + ".mcap")
+            if n is not None:
+                best = max(best, n)
+    hb = read_json(rd.heartbeat_path(actor_id), default=None)
+    if isinstance(hb, dict) and isinstance(hb.get("next_episode"), int):
+        best = max(best, hb["next_episode"] - 1)
+    return best + 1
+
+
+class Actor:
+    """One actor process; ``run()`` until stopped, STOP appears or max_episodes is reached."""
+
+    def __init__(self, run_dir: str | Path, actor_id: int) -> None:
+        self.rd = RunDir.open(run_dir)
+        self.cfg = self.rd.config
+        self.actor_id = int(actor_id)
+        if not 0 <= self.actor_id:
+            raise ValueError(f"actor id must be >= 0, got {actor_id}")
+        from adp.config import config_hash
+
+        self.config_hash = config_hash(self.cfg)
+        self.world_dir, self.worlds = assigned_worlds(self.cfg, self.actor_id)
+        self.rng = np.random.default_rng([self.cfg.run.seed, self.actor_id])
+        self.env = ADPNavEnv(
+            config=self.cfg.env,
+            actions=self.cfg.actions,
+            worlds=self.world_dir,
+            world_ids=self.worlds,
+            seed=self.cfg.run.seed + self.actor_id,
+        )
+        self.obs_dim = int(self.env.observation_space.shape[0])  # type: ignore[index]
+        self.act_dim = self.env.mapping.dim
+        self.hb = Heartbeat.start(self.actor_id, job=JobContext.from_env())
+        self.episode = next_episode_index(self.rd, self.actor_id)
+        self.written = 0
+        self.stopping = False
+
+    # --- policies -------------------------------------------------------------------------
+    def initial_policy(self) -> Policy:
+        actor = build_actor(ActorSpec(obs_dim=self.obs_dim, action_dim=self.act_dim), seed=0)
+        set_initial_action(actor, self.env.mapping.initial_action())
+        return Policy(PolicyRunner(actor, num_threads=self.cfg.actors.threads), 0, 0)
+
+    def latest_policy(self) -> Policy | None:
+        got = load_latest(self.rd.checkpoints_dir)
+        if got is None:
+            return None
+        actor, meta = got
+        return Policy(
+            PolicyRunner(actor, num_threads=self.cfg.actors.threads), meta.version, meta.updates
+        )
+
+    def published_version(self) -> int:
+        data = read_latest(self.rd.checkpoints_dir)
+        return 0 if data is None else int(data["version"])
+
+    # --- the loop -------------------------------------------------------------------------
+    def run(self) -> int:
+        self._install_signals()
+        remove_stale_temps(self.rd.ensure_actor_dir(self.actor_id), older_than_s=0)
+        policy = self.latest_policy() or self.initial_policy()
+        limit = self.cfg.actors.max_episodes
+        try:
+            while not self._should_stop(limit):
+                for _ in range(self.cfg.actors.episodes_per_policy):
+                    if self._should_stop(limit):
+                        break
+                    self.run_episode(policy)
+                if self._should_stop(limit):
+                    break
+                policy = self.wait_for_newer(policy)
+        except Stop:
+            pass
+        finally:
+            self._beat("stopped", policy_version=policy.version)
+            self.env.close()
+        return 0
+
+    def _should_stop(self, limit: int) -> bool:
+        return self.stopping or self.rd.stop_path.exists() or (0 < limit <= self.written)
+
+    def wait_for_newer(self, policy: Policy) -> Policy:
+        a = self.cfg.actors
+        interval = a.poll_interval
+        self._beat("waiting", policy_version=policy.version)
+        last_beat = time.monotonic()
+        while not self._should_stop(a.max_episodes):
+            if self.published_version() > policy.version:
+                newer = self.latest_policy()
+                if newer is not None and newer.version > policy.version:
+                    return newer
+            time.sleep(interval)
+            interval = min(a.poll_max_interval, interval * a.poll_backoff)
+            if time.monotonic() - last_beat >= a.heartbeat_interval:
+                self._beat("waiting", policy_version=policy.version)
+                last_beat = time.monotonic()
+        return policy
+
+    def run_episode(self, policy: Policy) -> None:
+        env, cfg = self.env, self.cfg
+        index = self.episode
+        world_id = self.worlds[index % len(self.worlds)]
+        if cfg.actors.world_assignment == "random":
+            world_id = int(self.rng.choice(self.worlds))
+        seed = int(self.rng.integers(0, 2**31 - 1))
+        std = noise_std(cfg.actors, policy.updates)
+        mode = env.mapping.mode
+        names: tuple[str, ...] = ("dt", "checks") if mode == "fixed" else ("T", "N", "p", "alpha")
+        if mode == "unconstrained":
+            names = ()
+        writer = EpisodeWriter(
+            self.rd.episode_path(self.actor_id, index),
+            obs_dim=self.obs_dim,
+            act_dim=self.act_dim,
+            config_hash=self.config_hash,
+            actor_id=self.actor_id,
+            world_id=world_id,
+            policy_version=policy.version,
+            episode_index=index,
+            seed=seed,
+            schedule_params=names,
+            max_knots=64,
+            foxglove=cfg.transport.foxglove,
+            compression=cfg.transport.compression,
+        )
+        self.episode = index + 1  # never reuse an index, even if this episode is discarded
+        self._beat("running", policy_version=policy.version)
+        try:
+            obs, info = env.reset(seed=seed, options={"world_id": world_id})
+            ret = 0.0
+            while True:
+                a = policy.act(obs)
+                if std > 0:
+                    a = a + self.rng.normal(0.0, std, size=a.shape)
+                a = np.clip(a, -1.0, 1.0).astype(np.float32)
+                t_obs = env.sim.sim_time
+                nxt, r, term, trunc, info = env.step(a)
+                ret += r
+                writer.add_step(
+                    obs, a, r, nxt, term, trunc,
+                    sim_time=t_obs,
+                    planner_time=info["planner_us"] * 1e-6,
+                    schedule_params=info["schedule"] if names else None,
+                    schedule_dt=info["dts"],
+                )  # fmt: skip
+                if cfg.transport.foxglove and env.episode.last is not None:
+                    last = env.episode.last
+                    plan = to_world_frame(last.result.best_trajectory[:, :2], last.pose)
+                    writer.add_visualisation(
+                        env.sim.sim_time, env.episode.scan, env.sim.pose(), plan
+                    )
+                obs = nxt
+                if term or trunc:
+                    break
+            o = env.episode.outcome
+            timeout = not (o.success or o.collision)
+            writer.close(
+                success=o.success,
+                collision=o.collision,
+                timeout=timeout,
+                sim_end_time=env.sim.sim_time,
+                extra={"score": run_score(o.success, o.time, env.optimal_time), "time_s": o.time},
+            )
+        except BaseException:
+            writer.abort()
+            raise
+        self.written += 1
+        self.hb = self.hb.beat(
+            episodes_written=self.written,
+            last_return=float(ret),
+            last_success=bool(o.success),
+            last_world_id=int(world_id),
+        )
+        self._beat("running", policy_version=policy.version)
+
+    # --- bookkeeping ------------------------------------------------------------------------
+    def _beat(self, state: str, **changes: Any) -> None:
+        self.hb = self.hb.beat(state=state, next_episode=self.episode, **changes)
+        write_heartbeat(self.rd, self.hb)
+
+    def _install_signals(self) -> None:
+        def handler(signum: int, frame: FrameType | None) -> None:
+            self.stopping = True
+            raise Stop(signal.Signals(signum).name)
+
+        for s in (signal.SIGTERM, signal.SIGUSR1):
+            signal.signal(s, handler)
+
+
+def main(run_dir: str, actor_id: int) -> int:
+    return Actor(run_dir, actor_id).run()

@@ -1,0 +1,205 @@
+"""``adp local``: the local debug mode, the same processes a cluster run starts, on this machine.
+
+One learner and the actors run as subprocesses with the same command lines and the same run
+directory a SLURM run uses (``cluster.render.learner_command`` / ``actor_command``); this module
+only starts them, shows a status line, and stops them.  It never imports actors/ or learner/.
+
+Stopping (budget spent, Ctrl-C, or a process failing): the STOP file is written so that
+nothing restarts, every process gets SIGTERM (the learner saves its state and publishes,
+actors drop the episode in flight), and after a grace period SIGKILL.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
+
+from adp.checkpoints import read_latest
+from adp.config.schema import Config
+from adp.rundir import RunDir
+from adp.runstate import LEARNER_METRICS, MetricsFollower
+from cluster.render import ACTOR_ID, actor_command, learner_command
+
+GRACE_S = 30.0
+"""Seconds the processes get to exit after SIGTERM before they are killed."""
+
+
+@dataclass
+class Proc:
+    name: str
+    popen: subprocess.Popen[bytes]
+    log: Path
+
+
+@dataclass
+class LocalStatus:
+    """What the status line shows, from the run directory's files."""
+
+    updates: int = 0
+    transitions: int = 0
+    version: int | None = None
+    episodes: int = 0
+    recent: list[bool] = field(default_factory=list)
+
+    def line(self, elapsed: float, budget: float) -> str:
+        rate = 100.0 * sum(self.recent) / len(self.recent) if self.recent else float("nan")
+        succ = "-" if not self.recent else f"{rate:.0f}% of last {len(self.recent)}"
+        ver = "-" if self.version is None else str(self.version)
+        return (
+            f"[{elapsed:5.0f}/{budget:.0f} s] updates {self.updates}  transitions {self.transitions}"
+            f"  checkpoint v{ver}  episodes {self.episodes}  success {succ}"
+        )
+
+
+class LocalRun:
+    """The learner and actors of one run directory as local subprocesses."""
+
+    def __init__(self, rd: RunDir, actors: int, launcher: Sequence[str] | None = None) -> None:
+        self.rd = rd
+        self.actors = actors
+        self.launcher = list(launcher or [sys.executable, "-m", "adp.cli"])
+        self.procs: list[Proc] = []
+        self.status = LocalStatus()
+        self.follower = MetricsFollower(rd.metrics_path(LEARNER_METRICS))
+
+    def start(self) -> None:
+        if self.rd.stop_path.exists():
+            self.rd.stop_path.unlink()  # a new local session of an existing run
+        self.rd.logs_dir.mkdir(parents=True, exist_ok=True)
+        self._spawn("learner", [str(a) for a in learner_command(self.rd.path, self.launcher)], {})
+        for i in range(self.actors):
+            argv = [
+                str(i) if a is ACTOR_ID else str(a)
+                for a in actor_command(self.rd.path, self.launcher)
+            ]
+            self._spawn(f"actor-{i:03d}", argv, {"ADP_ACTOR_ID": str(i)})
+
+    def _spawn(self, name: str, argv: list[str], env: dict[str, str]) -> None:
+        log = self.rd.log_path(f"local-{name}")
+        fh = open(log, "ab")
+        popen = subprocess.Popen(
+            argv,
+            stdout=fh,
+            stderr=subprocess.STDOUT,
+            env={**os.environ, **env, "PYTHONUNBUFFERED": "1"},
+            start_new_session=True,  # Ctrl-C reaches only us; we stop the children in order
+        )
+        fh.close()
+        self.procs.append(Proc(name, popen, log))
+
+    def failed(self) -> Proc | None:
+        """A process that exited with an error while the run should be going on."""
+        for p in self.procs:
+            rc = p.popen.poll()
+            if rc not in (None, 0):
+                return p
+        return None
+
+    def all_exited(self) -> bool:
+        return all(p.popen.poll() is not None for p in self.procs)
+
+    def refresh(self) -> LocalStatus:
+        s = self.status
+        for rec in self.follower.poll().records:
+            kind = type(rec).KIND  # type: ignore[union-attr]
+            if kind == "update":
+                s.updates = rec.updates  # type: ignore[union-attr]
+                s.transitions = rec.transitions_ingested  # type: ignore[union-attr]
+            elif kind == "episode":
+                s.episodes += 1
+                s.recent = (s.recent + [bool(rec.success)])[-20:]  # type: ignore[union-attr]
+        latest = read_latest(self.rd.checkpoints_dir)
+        if latest is not None:
+            s.version = int(latest["version"])
+        return s
+
+    def stop(self, out: TextIO) -> None:
+        self.rd.stop_path.touch()
+        for p in self.procs:
+            if p.popen.poll() is None:
+                p.popen.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + GRACE_S
+        for p in self.procs:
+            left = max(0.1, deadline - time.monotonic())
+            try:
+                p.popen.wait(timeout=left)
+            except subprocess.TimeoutExpired:
+                out.write(f"adp local: {p.name} did not stop within {GRACE_S:.0f} s; killing it\n")
+                p.popen.kill()
+                p.popen.wait()
+
+
+def run_local(
+    cfg: Config,
+    run_path: Path,
+    *,
+    actors: int | None = None,
+    budget: float | None = None,
+    out: TextIO | None = None,
+) -> int:
+    """Create (or reopen) the run directory, run until the budget is spent, stop cleanly."""
+    out = out or sys.stderr
+    rd = RunDir.create(run_path, cfg)
+    n = actors or cfg.local.actors or cfg.actors.count
+    seconds = cfg.local.budget_seconds() if budget is None else budget
+    run = LocalRun(rd, n)
+    tty = out.isatty()
+    out.write(
+        f"adp local: run directory {rd.path}; 1 learner + {n} actor(s); budget {seconds:.0f} s\n"
+    )
+    t0 = time.monotonic()
+    rc = 0
+    run.start()
+    last = 0.0
+    try:
+        while True:
+            elapsed = time.monotonic() - t0
+            bad = run.failed()
+            if bad is not None:
+                out.write(
+                    f"\nadp local: {bad.name} failed (exit {bad.popen.returncode}); see {bad.log}\n"
+                )
+                _tail(bad.log, out)
+                rc = 1
+                break
+            if elapsed >= seconds or run.all_exited():
+                break
+            if time.monotonic() - last >= cfg.local.status_refresh:
+                last = time.monotonic()
+                line = run.refresh().line(elapsed, seconds)
+                out.write(("\r" + line) if tty else (line + "\n"))
+                out.flush()
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        out.write("\nadp local: interrupted; stopping\n")
+        rc = 130
+    finally:
+        out.write("\nadp local: stopping the learner and actors\n")
+        run.stop(out)
+    s = run.refresh()
+    out.write(s.line(time.monotonic() - t0, seconds) + "\n")
+    latest = read_latest(rd.checkpoints_dir)
+    if latest is None:
+        out.write(f"adp local: no checkpoint was published; logs in {rd.logs_dir}\n")
+        return rc or 1
+    out.write(
+        f"adp local: checkpoints in {rd.checkpoints_dir} (latest: {latest['file']}, "
+        f"version {latest['version']})\n"
+    )
+    return rc
+
+
+def _tail(path: Path, out: TextIO, lines: int = 15) -> None:
+    try:
+        text = path.read_text(errors="replace").splitlines()[-lines:]
+    except OSError:
+        return
+    for line in text:
+        out.write(f"  | {line}\n")

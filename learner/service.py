@@ -1,0 +1,281 @@
+"""The learner process (``adp learner --run-dir D``): ingest episode files, update, publish.
+
+The main loop, one screen (CleanRL style): every ``ingest_interval`` it ingests the complete
+transition files (n-step returns per episode into the torchrl replay buffer; corrupt files go
+to ``transitions/quarantine/``), runs TD3 updates while the updates-per-transition budget
+allows, publishes a checkpoint every ``checkpoint_every`` updates, and persists its state
+(``learner.state``).  When the budget runs out before ``checkpoint_every`` (few actors), it
+publishes what it has, since the actors are waiting for a newer version; during the warm-up
+it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 (SLURM preemption or time limit): save, publish,
+exit 0.  A restarted learner resumes from its state with no transition lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import time
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyMemmapStorage, ReplayBuffer
+from torchrl.data.replay_buffers.samplers import RandomSampler
+
+from adp.checkpoints import latest_version, publish_policy, record_score
+from adp.config import config_hash
+from adp.envs.actions import ActionMapping
+from adp.errors import TransportError
+from adp.policy import ActorSpec
+from adp.rundir import RunDir
+from adp.runstate import CheckpointMetrics, EpisodeMetrics, UpdateMetrics, append_metric
+from adp.transport import read_episode
+from learner.nstep import nstep_transitions
+from learner.replay import make_replay_buffer, nstep_tensordict
+from learner.state import (
+    REPLAY_DIR,
+    IngestState,
+    learner_state,
+    load_model,
+    restore_learner,
+    save_model,
+)
+from learner.td3 import Learner, TD3Config
+
+
+def _open_replay(folder: Path, capacity: int, batch: int, st: IngestState | None) -> ReplayBuffer:
+    """The replay buffer: new, or reopened on its memory-mapped files at the saved position."""
+    if st is None or st.replay_len == 0 or not (folder / "meta.json").exists():
+        if folder.exists():
+            shutil.rmtree(folder)
+        return make_replay_buffer(folder, capacity=capacity, batch_size=batch)
+    storage = LazyMemmapStorage(capacity, scratch_dir=str(folder), device="cpu")
+    storage._storage = TensorDict.load_memmap(folder)  # noqa: SLF001 - reopen torchrl's files
+    storage.initialized = True
+    storage._len = st.replay_len  # noqa: SLF001
+    rb = ReplayBuffer(storage=storage, sampler=RandomSampler(), batch_size=batch)
+    rb._writer.load_state_dict(  # noqa: SLF001
+        {"_cursor": st.replay_cursor, "_write_count": st.replay_write_count}
+    )
+    return rb
+
+
+class LearnerService:
+    """One learner process over a run directory; ``run()`` until stopped."""
+
+    def __init__(self, run_dir: str | Path) -> None:
+        self.rd = RunDir.open(run_dir)
+        cfg = self.cfg = self.rd.config
+        lc = cfg.learner
+        torch.set_num_threads(lc.threads)
+        self.hash = config_hash(cfg)
+        mapping = ActionMapping(cfg.env.action_mode, cfg.actions)
+        k = mapping.dim
+        self.spec = ActorSpec(
+            obs_dim=726 + k, action_dim=k, extractor=lc.feature_extractor, hidden=lc.feature_hidden
+        )
+        self.state_dir = self.rd.learner_state_dir
+        self.state_dir.mkdir(parents=True, exist_ok=True)
+        saved = IngestState.load(self.state_dir)
+        self.replay = _open_replay(
+            self.state_dir / REPLAY_DIR, lc.replay_size, lc.batch_size, saved
+        )
+        self.ingest: IngestState = saved or IngestState()
+        self.ingest.published_version = max(
+            self.ingest.published_version, latest_version(self.rd.checkpoints_dir) or 0
+        )
+        td3 = TD3Config(
+            gamma=lc.gamma, batch_size=lc.batch_size, actor_lr=lc.actor_lr, critic_lr=lc.critic_lr,
+            tau=lc.tau, policy_noise=lc.policy_noise, noise_clip=lc.noise_clip,
+            policy_delay=lc.policy_delay, critic_hidden=lc.critic_hidden, device=lc.device,
+            seed=cfg.run.seed,
+        )  # fmt: skip
+        self.learner = Learner(self.spec, self.replay, td3, initial_action=mapping.initial_action())
+        model = load_model(self.state_dir)
+        if model is not None:
+            restore_learner(self.learner, model["learner"])
+        self.consumed = set(self.ingest.consumed)
+        self.stopping = False
+        self.scores: dict[int, list[float]] = {}
+        self._rate_t = time.monotonic()
+        self._rate_u = self.learner.num_updates
+        self._rate_x = self.ingest.transitions
+
+    # --- ingestion ------------------------------------------------------------------------
+    def ingest_ready(self) -> int:
+        """Ingest every complete, not yet consumed episode file; returns transitions added."""
+        added = 0
+        done: list[Path] = []
+        for _actor, _index, path in self.rd.ready_episodes():
+            rel = str(path.relative_to(self.rd.path))
+            if rel in self.consumed:
+                done.append(path)  # consumed before a crash, not yet deleted
+                continue
+            try:
+                ep = read_episode(path)
+                if ep.info.config_hash != self.hash:
+                    raise TransportError(f"{path}: written for config {ep.info.config_hash[:12]}, "
+                                         f"this run is {self.hash[:12]}")  # fmt: skip
+                # The reader's arrays are read-only views of the file; the buffer gets copies.
+                obs, act, rew, nxt = (
+                    np.array(ep[k]) for k in ("obs", "action", "reward", "next_obs")
+                )
+                tr = nstep_transitions(
+                    obs, act, rew, nxt, ep["terminated"], ep["truncated"],
+                    n=self.cfg.learner.n_step, gamma=self.cfg.learner.gamma,
+                )  # fmt: skip
+            except (TransportError, ValueError) as exc:
+                self._quarantine(path, str(exc))
+                continue
+            self.replay.extend(nstep_tensordict(tr))
+            self.consumed.add(rel)
+            done.append(path)
+            added += len(tr)
+            self.ingest.episodes += 1
+            self._episode_metric(ep.info)
+        if added or done:
+            self.ingest.transitions += added
+            self._save_ingest()
+            for path in done:  # safe now: ingest.json lists them
+                path.unlink(missing_ok=True)
+                self.consumed.discard(str(path.relative_to(self.rd.path)))
+            self._save_ingest()
+        return added
+
+    def _quarantine(self, path: Path, reason: str) -> None:
+        self.rd.quarantine_dir.mkdir(parents=True, exist_ok=True)
+        dest = self.rd.quarantine_path(path)
+        os.replace(path, dest)
+        self.ingest.quarantined += 1
+        with open(self.rd.log_path("learner"), "a") as log:
+            log.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} quarantined {dest.name}: {reason}\n")
+
+    def _episode_metric(self, info: Any) -> None:
+        extra = info.extra or {}
+        score = extra.get("score")
+        append_metric(
+            self.rd,
+            EpisodeMetrics(
+                t=time.time(), actor_id=info.actor_id, world_id=info.world_id,
+                policy_version=info.policy_version, episode_index=info.episode_index,
+                updates=self.learner.num_updates, length=info.length, success=info.success,
+                collision=info.collision, timeout=info.timeout,
+                time_s=float(extra.get("time_s", info.sim_duration)),
+                episode_return=float(info.episode_return),
+                score=None if score is None else float(score),
+            ),
+        )  # fmt: skip
+        if score is not None:
+            self.scores.setdefault(info.policy_version, []).append(float(score))
+
+    def _save_ingest(self) -> None:
+        st = self.ingest
+        st.consumed = sorted(self.consumed)
+        st.replay_len = len(self.replay)
+        w = self.replay._writer.state_dict()  # noqa: SLF001
+        st.replay_cursor, st.replay_write_count = int(w["_cursor"]), int(w["_write_count"])
+        st.save(self.state_dir)
+
+    # --- updates, checkpoints, state ------------------------------------------------------
+    def update_budget(self) -> int:
+        lc = self.cfg.learner
+        if len(self.replay) < lc.warmup_transitions:
+            return 0
+        allowed = int(lc.updates_per_transition * self.ingest.transitions)
+        if lc.max_updates:
+            allowed = min(allowed, lc.max_updates)
+        return max(0, allowed - self.learner.num_updates)
+
+    def publish(self, *, warmup: bool = False) -> None:
+        """Publish the actor as the next version.  Normally only after new updates; during the
+        warm-up (``warmup=True``) the untrained actor is republished once new transitions
+        arrived, so that actors waiting for a newer version keep collecting."""
+        st = self.ingest
+        if warmup:
+            if st.transitions <= st.transitions_at_publish:
+                return
+        elif self.learner.num_updates <= st.updates_at_publish:
+            return
+        version = st.published_version + 1
+        path = publish_policy(
+            self.rd.checkpoints_dir, self.learner.actor, version=version,
+            updates=self.learner.num_updates, transitions_seen=st.transitions,
+            config_hash=self.hash, keep_last=self.cfg.learner.keep_checkpoints,
+        )  # fmt: skip
+        st.published_version, st.updates_at_publish = version, self.learner.num_updates
+        st.transitions_at_publish = st.transitions
+        self._save_ingest()
+        append_metric(self.rd, CheckpointMetrics(
+            t=time.time(), version=version, updates=self.learner.num_updates,
+            transitions_seen=st.transitions, path=path.name,
+        ))  # fmt: skip
+        for v, scores in list(self.scores.items()):
+            if v >= 1:
+                record_score(self.rd.checkpoints_dir, v, float(np.mean(scores)))
+
+    def save_state(self) -> None:
+        save_model(self.state_dir, {"learner": learner_state(self.learner)})
+
+    def log(self, metrics: dict[str, float]) -> None:
+        now = time.monotonic()
+        dt = max(1e-9, now - self._rate_t)
+        u, x = self.learner.num_updates, self.ingest.transitions
+        append_metric(self.rd, UpdateMetrics(
+            t=time.time(), updates=u, updates_per_s=(u - self._rate_u) / dt,
+            transitions_ingested=x, ingest_rate=(x - self._rate_x) / dt,
+            replay_size=len(self.replay), critic_loss=metrics.get("critic_loss"),
+            actor_loss=metrics.get("actor_loss"), q_mean=metrics.get("q_mean"),
+        ))  # fmt: skip
+        self._rate_t, self._rate_u, self._rate_x = now, u, x
+
+    # --- the loop -------------------------------------------------------------------------
+    def run(self) -> int:
+        lc = self.cfg.learner
+        self._install_signals()
+        last_ingest = -math.inf
+        try:
+            while not self._should_stop():
+                if time.monotonic() - last_ingest >= lc.ingest_interval:
+                    self.ingest_ready()
+                    last_ingest = time.monotonic()
+                budget = min(self.update_budget(), lc.log_every)
+                if budget == 0:
+                    if lc.max_updates and self.learner.num_updates >= lc.max_updates:
+                        break
+                    # Out of work while actors wait for a newer version: end the round.  With
+                    # many actors the budget rarely runs out and checkpoint_every governs.
+                    self.publish(warmup=len(self.replay) < lc.warmup_transitions)
+                    time.sleep(min(0.2, lc.ingest_interval))
+                    continue
+                metrics = self.learner.run(budget)
+                u = self.learner.num_updates
+                if u % lc.log_every == 0 or budget < lc.log_every:
+                    self.log(metrics)
+                if u - self.ingest.updates_at_publish >= lc.checkpoint_every:
+                    self.publish()
+                if u % lc.state_every < budget:
+                    self.save_state()
+        finally:
+            self.publish()
+            self.save_state()
+            self._save_ingest()
+        return 0
+
+    def _should_stop(self) -> bool:
+        return self.stopping or self.rd.stop_path.exists()
+
+    def _install_signals(self) -> None:
+        def handler(signum: int, frame: FrameType | None) -> None:
+            self.stopping = True  # finish the current update batch, then save and exit
+
+        for s in (signal.SIGTERM, signal.SIGUSR1):
+            signal.signal(s, handler)
+
+
+def main(run_dir: str) -> int:
+    return LearnerService(run_dir).run()
