@@ -35,6 +35,7 @@ from adp.policy import ActorSpec
 from adp.rundir import RunDir
 from adp.runstate import CheckpointMetrics, EpisodeMetrics, UpdateMetrics, append_metric
 from adp.transport import read_episode
+from learner.faults import failpoint
 from learner.nstep import nstep_transitions
 from learner.replay import make_replay_buffer, nstep_tensordict
 from learner.state import (
@@ -133,6 +134,7 @@ class LearnerService:
                 self._quarantine(path, str(exc))
                 continue
             self.replay.extend(nstep_tensordict(tr))
+            failpoint("ingest:after-extend")
             self.consumed.add(rel)
             done.append(path)
             added += len(tr)
@@ -141,6 +143,7 @@ class LearnerService:
         if added or done:
             self.ingest.transitions += added
             self._save_ingest()
+            failpoint("ingest:after-save")
             for path in done:  # safe now: ingest.json lists them
                 path.unlink(missing_ok=True)
                 self.consumed.discard(str(path.relative_to(self.rd.path)))
@@ -207,6 +210,7 @@ class LearnerService:
             updates=self.learner.num_updates, transitions_seen=st.transitions,
             config_hash=self.hash, keep_last=self.cfg.learner.keep_checkpoints,
         )  # fmt: skip
+        failpoint("publish:after-publish")
         st.published_version, st.updates_at_publish = version, self.learner.num_updates
         st.transitions_at_publish = st.transitions
         self._save_ingest()

@@ -104,13 +104,14 @@ def write_synthetic(
     policy_version: int = 7,
     episode_index: int = 11,
     seed: int = 1234,
+    config_hash: str = "cfg-0123abcd",
 ) -> EpisodeInfo:
     """Write ``ep`` through EpisodeWriter, as an actor would; return the summary."""
     w = EpisodeWriter(
         path,
         obs_dim=ep.obs.shape[1],
         act_dim=ep.action.shape[1],
-        config_hash="cfg-0123abcd",
+        config_hash=config_hash,
         actor_id=actor_id,
         world_id=world_id,
         policy_version=policy_version,

@@ -1,0 +1,202 @@
+"""The training processes through their files: actors, the learner, crashes and restarts."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from adp.checkpoints import latest_version, load_policy
+from adp.config import config_hash, load_config
+from adp.rundir import RunDir
+from adp.runstate import read_metrics
+from adp.transport import verify_file
+from adp.transport.synthetic import synthetic_episode, write_synthetic
+from learner.state import IngestState
+
+REPO = Path(__file__).resolve().parents[1]
+ADP = [sys.executable, "-m", "adp.cli"]
+SMALL = [
+    "learner.batch_size=32",
+    "learner.warmup_transitions=64",
+    "learner.replay_size=4096",
+    "learner.checkpoint_every=40",
+    "learner.log_every=20",
+    "learner.state_every=40",
+    "learner.ingest_interval=0.2",
+    "learner.critic_hidden=[64, 64]",
+    "learner.feature_hidden=[32]",
+]
+
+
+def make_run(tmp_path: Path, overrides: list[str]) -> RunDir:
+    cfg = load_config(REPO / "configs" / "debug.yaml", overrides)
+    return RunDir.create(tmp_path / "run", cfg)
+
+
+def write_episodes(rd: RunDir, count: int, steps: int = 25, actor: int = 0) -> int:
+    rng = np.random.default_rng(0)
+    h = config_hash(rd.config)
+    rd.ensure_actor_dir(actor)
+    for i in range(count):
+        ep = synthetic_episode(rng, n=steps, terminal="terminated" if i % 2 else "truncated")
+        write_synthetic(
+            rd.episode_path(actor, i), ep, foxglove=False, actor_id=actor, world_id=i % 4,
+            policy_version=0, episode_index=i, config_hash=h,
+        )  # fmt: skip
+    return count * steps
+
+
+def learner(rd: RunDir, *, failpoint: str | None = None, timeout: float = 120) -> int:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env.pop("ADP_FAILPOINT", None)
+    if failpoint:
+        env["ADP_FAILPOINT"] = failpoint
+    p = subprocess.run(
+        [*ADP, "learner", "--run-dir", str(rd.path)], env=env, timeout=timeout,
+        capture_output=True, text=True,
+    )  # fmt: skip
+    return p.returncode
+
+
+def check_exactly_once(rd: RunDir, transitions: int, episodes: int) -> None:
+    st = IngestState.load(rd.learner_state_dir)
+    assert st is not None
+    assert st.transitions == transitions and st.episodes == episodes
+    assert st.replay_len == transitions
+    assert rd.ready_episodes() == [], "every consumed file is deleted"
+    records, _ = read_metrics(rd.metrics_path("learner"))
+    eps = {(r.actor_id, r.episode_index) for r in records if type(r).KIND == "episode"}
+    assert len(eps) == episodes
+
+
+@pytest.mark.slow
+def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
+    rd = make_run(tmp_path, [*SMALL, "learner.max_updates=120"])
+    total = write_episodes(rd, 8)
+    bad = rd.episode_path(0, 99)
+    bad.write_bytes(b"\x89MCAP0\r\n" + b"garbage" * 50)
+    assert learner(rd) == 0
+    check_exactly_once(rd, total, 8)
+    assert (rd.quarantine_dir / "actor-000-ep-000099.mcap").exists()
+    assert "quarantined actor-000-ep-000099.mcap" in rd.log_path("learner").read_text()
+    v = latest_version(rd.checkpoints_dir)
+    assert v is not None and v >= 2
+    actor, meta = load_policy(rd.checkpoint_path(v))
+    assert meta.updates == 120 and meta.config_hash == config_hash(rd.config)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "point", ["ingest:after-extend:3", "ingest:after-save", "publish:after-publish"]
+)
+def test_learner_killed_anywhere_resumes_with_nothing_lost_or_twice(tmp_path, point) -> None:
+    rd = make_run(tmp_path, [*SMALL, "learner.max_updates=160"])
+    total = write_episodes(rd, 8)
+    assert learner(rd, failpoint=point) == -signal.SIGKILL
+    before = latest_version(rd.checkpoints_dir) or 0
+    assert learner(rd) == 0
+    check_exactly_once(rd, total, 8)
+    after = latest_version(rd.checkpoints_dir)
+    assert after is not None and after > before
+    ckpt = [json.loads(x) for x in rd.metrics_path("learner").read_text().splitlines()]
+    versions = [r["version"] for r in ckpt if r["kind"] == "checkpoint"]
+    assert versions == sorted(set(versions)), "no version published twice"
+
+
+@pytest.mark.slow
+def test_learner_sigterm_saves_and_exits_cleanly(tmp_path) -> None:
+    rd = make_run(tmp_path, SMALL)
+    write_episodes(rd, 6)
+    p = subprocess.Popen([*ADP, "learner", "--run-dir", str(rd.path)])
+    deadline = time.monotonic() + 60
+    while latest_version(rd.checkpoints_dir) is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=60) == 0
+    assert (rd.learner_state_dir / "model.pt").exists()
+
+
+@pytest.mark.slow
+def test_actor_stops_at_once_on_sigterm_and_restarts_without_overwriting(
+    tmp_path, generated_worlds
+) -> None:
+    rd = make_run(tmp_path, [f"run.worlds={generated_worlds}", "run.world_ids=[0, 1]"])
+    p = subprocess.Popen([*ADP, "actor", "--run-dir", str(rd.path), "--actor-id", "2"])
+    folder = rd.actor_transitions_dir(2)
+    deadline = time.monotonic() + 90
+    # Wait until the first episode is complete and the second is being written.
+    while time.monotonic() < deadline:
+        names = [f.name for f in folder.iterdir()] if folder.exists() else []
+        if any(n.startswith("ep-") for n in names) and any(n.startswith(".") for n in names):
+            break
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=30) == 0
+    names = sorted(f.name for f in folder.iterdir())
+    assert names and not [n for n in names if n.startswith(".") or n.endswith(".tmp")]
+    for f in folder.iterdir():
+        verify_file(f)
+    hb = json.loads(rd.heartbeat_path(2).read_text())
+    assert hb["state"] == "stopped" and hb["episodes_written"] == len(names)
+    first = {f.name: f.stat().st_mtime_ns for f in folder.iterdir()}
+    # A restarted actor continues the numbering: one more episode, nothing overwritten.
+    from actors.actor import Actor
+
+    restarted = Actor(rd.path, 2)
+    try:
+        assert restarted.episode == hb["next_episode"]
+        restarted.run_episode(restarted.initial_policy())
+    finally:
+        restarted.env.close()
+    after = {f.name: f.stat().st_mtime_ns for f in folder.iterdir()}
+    assert all(after[n] == t for n, t in first.items())
+    assert len(after) == len(first) + 1
+
+
+@pytest.mark.slow
+def test_learner_killed_mid_second_ingest_rewrites_rows_past_the_saved_cursor(tmp_path) -> None:
+    # max_updates = all transitions: the first run idles after its batch (stopped by STOP),
+    # the last one ends once everything is ingested and trained on.
+    rd = make_run(tmp_path, [*SMALL, "learner.max_updates=200"])
+    first = write_episodes(rd, 4)
+    p = subprocess.Popen([*ADP, "learner", "--run-dir", str(rd.path)])
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        st = IngestState.load(rd.learner_state_dir)
+        if st is not None and st.transitions == first and not rd.ready_episodes():
+            break
+        time.sleep(0.2)
+    rd.stop_path.touch()
+    assert p.wait(timeout=60) == 0
+    rd.stop_path.unlink()
+    # A second batch of files; the learner dies after putting two of them in the buffer.
+    rng = np.random.default_rng(1)
+    h = config_hash(rd.config)
+    rows = []
+    for i in range(4, 8):
+        ep = synthetic_episode(rng, n=25)
+        rows.append(ep.obs[:-1])
+        write_synthetic(rd.episode_path(0, i), ep, foxglove=False, actor_id=0, world_id=1,
+                        policy_version=1, episode_index=i, config_hash=h)  # fmt: skip
+    assert learner(rd, failpoint="ingest:after-extend:2") == -signal.SIGKILL
+    saved = IngestState.load(rd.learner_state_dir)
+    assert saved is not None and saved.transitions == first and saved.replay_cursor == first
+    assert learner(rd) == 0
+    check_exactly_once(rd, first + 100, 8)
+    # The rows past the saved cursor hold exactly the second batch, once each.
+    from tensordict import TensorDict
+
+    stored = TensorDict.load_memmap(rd.learner_state_dir / "replay")["observation"][
+        first : first + 100
+    ]
+    want = np.concatenate(rows)
+    key = lambda a: sorted(map(bytes, np.ascontiguousarray(a)))  # noqa: E731
+    assert key(stored.numpy()) == key(want)
