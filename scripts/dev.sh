@@ -61,14 +61,24 @@ setup_python() {
         echo "$want" > "$stamp"
     fi
     log "building adp._core"
-    "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e . >/dev/null
+    local buildlog="$VENV/.adp-build.log"
+    if ! "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e . >"$buildlog" 2>&1; then
+        cat "$buildlog" >&2; log "build failed (log above)"; exit 1
+    fi
     # A stale adp.egg-info at the root would shadow the installed entry points.
     rm -rf "$ROOT/adp.egg-info"
 }
 
 cmd_main() {
+    # The local two-core training on the default worlds (configs/debug.yaml: one learner, one
+    # actor, a budget of minutes), then a short evaluation of its last checkpoint and its table.
     setup_python
-    "$VENV/bin/adp" demo
+    local run=runs/debug budget=${ADP_BUDGET:-}
+    "$VENV/bin/adp" local --config configs/debug.yaml --run-dir "$run" ${budget:+--budget "$budget"}
+    "$VENV/bin/adp" eval --method DWA-ADP --policy "$run" --ids 4-7 --max-speed 2.0 --runs 2 \
+        --workers 2 --out "$run/eval/quickstart.jsonl"
+    "$VENV/bin/adp" export "$run/eval/quickstart.jsonl" --format md --out "$run/eval/quickstart.md"
+    cat "$run/eval/quickstart.md"
 }
 
 cmd_test() {

@@ -39,6 +39,20 @@ class PolicySource:
     version: int | None = None
 
 
+def resolve_policy_path(policy: str) -> str:
+    """A checkpoint file as given, or the latest checkpoint of a run or checkpoints directory."""
+    path = Path(policy)
+    if not path.is_dir():
+        return policy
+    from adp.checkpoints import read_latest
+
+    folder = path / "checkpoints" if (path / "checkpoints").is_dir() else path
+    latest = read_latest(folder)
+    if latest is None:
+        raise CheckpointError(f"{path}: no published checkpoint (no latest.json in {folder})")
+    return str(folder / latest["file"])
+
+
 def constant_policy(action: np.ndarray) -> PolicyFn:
     a = np.asarray(action, dtype=np.float32).copy()
     return lambda obs: a
@@ -72,6 +86,7 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
     from adp.checkpoints import load_policy
     from adp.policy import PolicyRunner
 
+    policy = resolve_policy_path(policy)
     actor, meta = load_policy(policy)
     if (meta.spec.obs_dim, meta.spec.action_dim) != (obs_dim, env.mapping.dim):
         raise CheckpointError(

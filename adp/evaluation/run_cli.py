@@ -102,6 +102,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.worlds is None and args.split is None:
         args.worlds = None  # the default worlds
     directory, name, ids = _worlds(args)
+    if args.policy not in (None, "ddp"):
+        from adp.evaluation.episode import resolve_policy_path
+
+        args.policy = resolve_policy_path(args.policy)
     plan = EvalPlan(
         method=args.method,
         world_dir=directory,
@@ -140,8 +144,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--policy",
         default=None,
-        help="policy checkpoint (.pt) for the ADP methods; 'ddp' = the untrained actor that "
-        "outputs the DDP schedule",
+        help="policy for the ADP methods: a checkpoint (.pt), a run directory (its latest "
+        "checkpoint), or 'ddp' (the untrained actor that outputs the DDP schedule)",
     )
     p.add_argument("--seed", type=int, default=0, help="run seed (eval: seed of the first run)")
 
