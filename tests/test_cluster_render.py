@@ -238,7 +238,8 @@ def test_cli_reports_bad_paths_and_names_cleanly(
     rc = main(["submit", "--config", config, "--run-dir", str(tmp_path / "a b"), "--dry-run"])
     assert rc == 2
     assert "holds characters a job script cannot carry" in capsys.readouterr().err
-    rc = main(["submit", "--config", config, "--dry-run", "slurm.qos=x;y"])
+    run_dir = str(tmp_path / "r")  # never the repository's own runs/ folder
+    rc = main(["submit", "--config", config, "--run-dir", run_dir, "--dry-run", "slurm.qos=x;y"])
     assert rc == 2
     assert "slurm.qos = 'x;y' is not a valid SLURM name" in capsys.readouterr().err
     with pytest.raises(ValueError, match="job name"):

@@ -63,7 +63,7 @@ def test_adp_with_the_ddp_policy_reproduces_ddp_bit_for_bit(generated_worlds) ->
         finally:
             env.close()
     d, a = results["DDP"], results["ADP"]
-    assert len(d.poses) > 100, "the episode must be long enough to mean something"
+    assert len(d.poses) > 80, "the episode must be long enough to mean something (4 s at 20 Hz)"
     assert np.array_equal(d.poses, a.poses)
     for f in ("success", "collision", "timeout", "time_s", "score", "optimal_time_s"):
         assert getattr(d.record, f) == getattr(a.record, f), f

@@ -105,7 +105,10 @@ class EnvConfig:
     decision_period: float = opt(0.25, "Simulated seconds between two RL decisions.", gt=0.0)
     planner_rate: float = opt(20.0, "Planner replanning rate (Hz) on the latest scan.", gt=0.0)
     physics_rate: float = opt(
-        50.0, "Physics simulation rate (Hz); tracking of (v, w) is checked at 50-240 Hz.", gt=0.0
+        60.0,
+        "Physics simulation rate (Hz): 60 gives 3 steps per 20 Hz planner cycle; tracking of "
+        "(v, w) is checked at 50-240 Hz.",
+        gt=0.0,
     )
     max_decisions: int = opt(200, "Decisions per episode before it ends as a timeout.", ge=1)
     timeout: float = opt(

@@ -19,9 +19,9 @@ static void add(ctx *c, size_t k, float dl) {
     c->updated++;
 }
 
-static void mark_free(ctx *c, int i, int j) {
-    size_t k = (size_t)i * (size_t)c->p->ny + (size_t)j;
-    if (c->stamp[k] == c->tag_occ || c->stamp[k] == c->tag_free) return;
+static inline void mark_free(ctx *c, size_t k) {
+    /* tag_free = 2 id and tag_occ = 2 id + 1: one comparison tells "touched by this scan" */
+    if ((c->stamp[k] | 1) == c->tag_occ) return;
     c->stamp[k] = c->tag_free;
     add(c, k, c->p->l_free);
 }
@@ -76,19 +76,22 @@ static void traverse(ctx *c, double u0, double v0, double u1, double v1, int ski
     double tdu = si ? fabs(1.0 / du) : INFINITY, tdv = sj ? fabs(1.0 / dv) : INFINITY;
     double tmu = si > 0 ? (i + 1 - u0) * tdu : (si < 0 ? (u0 - i) * tdu : INFINITY);
     double tmv = sj > 0 ? (j + 1 - v0) * tdv : (sj < 0 ? (v0 - j) * tdv : INFINITY);
-    int steps = abs(ie - i) + abs(je - j);
-    for (int s = 0;; s++) {
-        if (s < steps || !skip_last) mark_free(c, i, j);
-        if (s >= steps) break;
-        /* Forcing the axis once the other has arrived keeps rounding from overshooting. */
-        if (j == je || (i != ie && tmu < tmv)) {
-            i += si;
-            tmu += tdu;
-        } else {
-            j += sj;
-            tmv += tdv;
-        }
+    const int steps = abs(ie - i) + abs(je - j);
+    const long sk_i = (long)si * ny; /* cell index steps */
+    long k = (long)i * ny + j;
+    for (int s = 0; s < steps; s++) {
+        mark_free(c, (size_t)k);
+        /* Forcing the axis once the other has arrived keeps rounding from overshooting.
+         * Written as selects, not branches: along a diagonal beam the choice alternates
+         * unpredictably. */
+        const int take_i = (j == je) | ((i != ie) & (tmu < tmv));
+        i += take_i ? si : 0;
+        j += take_i ? 0 : sj;
+        k += take_i ? sk_i : sj;
+        tmu += take_i ? tdu : 0.0;
+        tmv += take_i ? 0.0 : tdv;
     }
+    if (!skip_last) mark_free(c, (size_t)k);
 }
 
 /* The beam of reading k in grid units; returns 0 to skip it, sets *hit for a return. */

@@ -59,12 +59,15 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
     const double ln_sig = sqrt(log(1.0 + (sd * sd) / (m * m)));
     const double ln_mu = log(m) - 0.5 * ln_sig * ln_sig;
     for (int it = 0; it < s->iterations; it++) {
-        const long nz = (long)K * N * cols;
-        if (in->noise != NULL) memcpy(P->noise, in->noise, (size_t)nz * sizeof(double));
-        else
-            for (long j = 0; j < nz; j++) P->noise[j] = adp_zig_normal(&P->rng, &P->zig);
+        /* One pass per sample (draw its noise, build its sequence, score it) while its data
+         * is in L1; the draws are in the same order as one sweep over all samples. */
+        const long nzk = (long)N * cols;
+        long checks = 0;
         for (int k = 0; k < K; k++) {
-            const double *z = P->noise + (long)k * N * cols;
+            double *z = P->noise + (long)k * nzk;
+            if (in->noise != NULL) memcpy(z, in->noise + (long)k * nzk, (size_t)nzk * sizeof(double));
+            else
+                for (long j = 0; j < nzk; j++) z[j] = adp_zig_normal(&P->rng, &P->zig);
             double *u = P->ctrl + (long)k * N * 2;
             for (int i = 0; i < N; i++) {
                 double dv = s->sigma_v * z[cols * i], dw = s->sigma_w * z[cols * i + 1];
@@ -76,8 +79,13 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
                 u[2 * i + 1] = adp_clamp(U[2 * i + 1] + dw, -l->w_max, l->w_max);
             }
             adp_apply_hold(u, hold);
+            P->collided[k] = (unsigned char)adp_eval_sample(
+                &ctx, u, P->traj + (long)k * (N + 1) * ADP_TRAJ_COLS,
+                P->critics + (long)k * ADP_N_CRITICS, P->t_hit + k, &checks);
         }
-        adp_eval_all(P, &ctx, K, out);
+        adp_normalise(P->critics, P->collided, K, &P->s.weights, P->cost);
+        out->rollout_steps += (long)K * N;
+        out->collision_checks += checks;
         if (!s->normalise) { /* raw weighted critics: the temperature acts on physical units */
             for (int k = 0; k < K; k++) {
                 const double *c = P->critics + (long)k * ADP_N_CRITICS;

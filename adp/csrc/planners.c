@@ -77,8 +77,8 @@ adp_planner *adp_planner_new(adp_planner_kind kind, const adp_planner_settings *
     P->order = malloc(cap * sizeof(int));
     if (!P->ctrl || !P->traj || !P->critics || !P->cost || !P->noise || !P->work || !P->t_hit || !P->collided ||
         !P->order) {
+        adp_fail(err, "out of memory for %d samples", (int)cap);
         adp_planner_free(P);
-        adp_fail(err, "out of memory for %d samples", P->cap);
         return NULL;
     }
     zig_init(&P->zig);

@@ -1,4 +1,5 @@
-/* xoshiro256** (Blackman and Vigna), seeded through splitmix64; normals by the polar method. */
+/* xoshiro256** (Blackman and Vigna), seeded through splitmix64; normals by the polar method.
+ * The generator step itself is inline in rng.h. */
 #include "rng.h"
 #include <math.h>
 
@@ -9,29 +10,12 @@ static uint64_t splitmix64(uint64_t *x) {
     return z ^ (z >> 31);
 }
 
-static inline uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
 void adp_rng_seed(adp_rng *r, uint64_t seed) {
     uint64_t x = seed;
     for (int i = 0; i < 4; i++) r->s[i] = splitmix64(&x);
     r->has_spare = 0;
     r->spare = 0.0;
 }
-
-uint64_t adp_rng_next(adp_rng *r) {
-    uint64_t *s = r->s;
-    const uint64_t result = rotl(s[1] * 5, 7) * 9;
-    const uint64_t t = s[1] << 17;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = rotl(s[3], 45);
-    return result;
-}
-
-double adp_rng_uniform(adp_rng *r) { return (double)(adp_rng_next(r) >> 11) * 0x1.0p-53; }
 
 double adp_rng_normal(adp_rng *r) {
     if (r->has_spare) {

@@ -3,13 +3,22 @@
  * Error bound used by the check (g->err): the field holds centre-to-centre distances, a query
  * point is at most r/sqrt(2) from its cell centre and an endpoint at most r/sqrt(2) from its
  * own, so the true distance d from a query point to the nearest endpoint satisfies
- * |d - D| <= r*sqrt(2).  A sub-box is free if D - err > its half-diagonal, collides if
- * D + err < its smaller half side; otherwise it is split, down to sub-boxes of about two
- * cells, whose nearby endpoints are tested exactly against the whole box. */
+ * |d - D| <= r*sqrt(2).  A box is free if D - err > its half-diagonal, collides if
+ * D + err < its smaller half side; otherwise the endpoints of the cells around it are tested
+ * exactly against the whole box: in one pass over the cells of its bounding box when it spans
+ * a few cells, else after splitting it into sub-boxes decided the same way. */
 #include "scangrid.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* Sub-boxes with a half-diagonal of at most this many cells are decided by testing the
+ * endpoints of the cells around them, larger ones are split.  Measured on MPPI 550 x 20 in
+ * cluttered scenes with the Jackal's box on a 5 cm grid (half-diagonal 6.7 cells): splitting
+ * down to 2 cells 487 us per plan, to 4 cells 439 us, no split (8) 417 us, and 367 us with
+ * the single pass over the box's axis-aligned bounding box instead of its circumscribed
+ * square (adp_grid_box_collides_slow). */
+#define ADP_LEAF_CELLS 8.0
 
 int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     memset(g, 0, sizeof *g);
@@ -41,8 +50,9 @@ int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     g->cell_start = malloc((nn + 1) * sizeof *g->cell_start);
     g->work = malloc((size_t)(3 * n + 2) * sizeof *g->work);
     g->iwork = malloc((size_t)(n + 1) * sizeof *g->iwork);
+    g->cols = malloc((size_t)n * sizeof *g->cols);
     g->inv2 = malloc((size_t)(n + 1) * sizeof *g->inv2);
-    if (!g->dist || !g->cell_start || !g->work || !g->iwork || !g->inv2) {
+    if (!g->dist || !g->cell_start || !g->work || !g->iwork || !g->cols || !g->inv2) {
         adp_grid_free(g);
         return adp_fail(err, "out of memory for a %d x %d grid", n, n);
     }
@@ -60,40 +70,58 @@ void adp_grid_free(adp_grid *g) {
     free(g->pt_cell);
     free(g->work);
     free(g->iwork);
+    free(g->cols);
+    free(g->occ);
+    free(g->trig);
     free(g->inv2);
     memset(g, 0, sizeof *g);
 }
 
 /* Felzenszwalb-Huttenlocher 1-D squared distance transform of one contiguous row f (length
- * n) in place: out[q] = min_p (q - p)^2 + f[p].  work needs 3n+2 doubles, v n+1 ints, inv2
+ * n) in place: out[q] = min_p (q - p)^2 + f[p] over the nc >= 1 parabolas p = cols[0] <
+ * cols[1] < ... (the columns that hold an endpoint: the others carry f = BIG^2, which no
+ * finite parabola ever loses to, so leaving them out changes no value).  work needs 3n+1
+ * doubles, v n+1 ints, inv2
  * holds 1/(2k): the parabola intersections are only compared with each other and with the
  * integer q, and at an exact tie both parabolas give the same value, so multiplying by the
  * reciprocal instead of dividing leaves the (integer-valued) result exact. */
-static void dt1d(double *f, int n, double *work, int *v, const double *inv2) {
-    double *z = work, *d = work + n + 1;
+static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v,
+                 const double *inv2) {
+    double *z = work, *d = work + n + 1, *g = work + 2 * n + 1;
+    /* g[p] = f[p] + p^2, the parabola offsets (exact: integers below 2^53) */
+    for (int t = 0; t < nc; t++) g[cols[t]] = f[cols[t]] + (double)cols[t] * cols[t];
     int k = 0;
-    v[0] = 0;
+    v[0] = cols[0];
     z[0] = -INFINITY;
     z[1] = INFINITY;
-    for (int q = 1; q < n; q++) {
-        const double fq = f[q] + (double)q * q;
+    for (int t = 1; t < nc; t++) {
+        const int q = cols[t];
+        const double fq = g[q];
         int p = v[k];
-        double s = (fq - (f[p] + (double)p * p)) * inv2[q - p];
+        double s = (fq - g[p]) * inv2[q - p];
         while (s <= z[k]) {
             k--;
             p = v[k];
-            s = (fq - (f[p] + (double)p * p)) * inv2[q - p];
+            s = (fq - g[p]) * inv2[q - p];
         }
         k++;
         v[k] = q;
         z[k] = s;
         z[k + 1] = INFINITY;
     }
-    k = 0;
-    for (int q = 0; q < n; q++) {
-        while (z[k + 1] < q) k++;
-        const double dq = (double)(q - v[k]);
-        d[q] = dq * dq + f[v[k]];
+    /* q takes the first parabola k with q <= z[k+1]: parabola k covers the integers up to
+     * floor(z[k+1]) not covered before, a branch-free run per parabola */
+    int qa = 0;
+    for (int j = 0; j <= k && qa < n; j++) {
+        const double zb = z[j + 1];
+        const int qb = zb >= (double)(n - 1) ? n - 1 : (zb < 0.0 ? -1 : (int)zb);
+        const int p = v[j];
+        const double fp = f[p];
+        for (int q = qa; q <= qb; q++) {
+            const double dq = (double)(q - p);
+            d[q] = dq * dq + fp;
+        }
+        if (qb + 1 > qa) qa = qb + 1;
     }
     memcpy(f, d, (size_t)n * sizeof *f);
 }
@@ -106,7 +134,13 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
         int *pc = realloc(g->pt_cell, (size_t)n_ranges * sizeof *pc);
         if (p != NULL) g->pts = p;
         if (pc != NULL) g->pt_cell = pc;
-        if (p == NULL || pc == NULL) return adp_fail(err, "out of memory for %d scan points", n_ranges);
+        int *oc = realloc(g->occ, (size_t)n_ranges * sizeof *oc);
+        if (oc != NULL) g->occ = oc;
+        double *tr = realloc(g->trig, (size_t)2 * n_ranges * sizeof *tr);
+        if (tr != NULL) g->trig = tr;
+        g->trig_n = 0; /* the table no longer matches */
+        if (p == NULL || pc == NULL || oc == NULL || tr == NULL)
+            return adp_fail(err, "out of memory for %d scan points", n_ranges);
         g->max_pts = n_ranges;
     }
     const int n = g->n;
@@ -115,12 +149,24 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
     double *tmp = g->pts + 2 * (size_t)g->max_pts; /* unsorted endpoints */
     memset(cs, 0, (nn + 1) * sizeof *cs);
     const double sx = g->set.sensor_x, sy = g->set.sensor_y, syaw = g->set.sensor_yaw;
+    /* cos and sin of every beam, kept while the beam layout stays the same (it does for
+     * every scan of one laser) */
+    double *trig = g->trig;
+    if (!(g->trig_n == n_ranges && g->trig_amin == angle_min && g->trig_ainc == angle_increment)) {
+        for (int i = 0; i < n_ranges; i++) {
+            double a = angle_min + i * angle_increment + syaw;
+            trig[2 * i] = cos(a);
+            trig[2 * i + 1] = sin(a);
+        }
+        g->trig_n = n_ranges;
+        g->trig_amin = angle_min;
+        g->trig_ainc = angle_increment;
+    }
     int m = 0;
     for (int i = 0; i < n_ranges; i++) {
         double r = ranges[i];
         if (!(r >= range_min && r <= range_max)) continue;
-        double a = angle_min + i * angle_increment + syaw;
-        double px = sx + r * cos(a), py = sy + r * sin(a);
+        double px = sx + r * trig[2 * i], py = sy + r * trig[2 * i + 1];
         long c = adp_grid_cell(g, px, py);
         if (c < 0) continue;
         tmp[2 * m] = px;
@@ -131,40 +177,58 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
     for (size_t c = 0; c < nn; c++) cs[c + 1] += cs[c];
     g->npts = m;
     /* counting sort by cell: cs[c] runs up to the start of c+1, then shifts back */
+    int *occ = g->occ;
     for (int j = 0; j < m; j++) {
         int k = cs[g->pt_cell[j]]++;
         g->pts[2 * k] = tmp[2 * j];
         g->pts[2 * k + 1] = tmp[2 * j + 1];
+        occ[k] = g->pt_cell[j];
     }
     for (size_t c = nn; c > 0; c--) cs[c] = cs[c - 1];
     cs[0] = 0;
+    /* the occupied cells, ascending (row by row), and the columns that hold any of them */
+    int nocc = 0;
+    for (int j = 0; j < m; j++)
+        if (nocc == 0 || occ[nocc - 1] != occ[j]) occ[nocc++] = occ[j];
+    int *cols = g->cols, ncols = 0;
+    for (int ix = 0; ix < n; ix++) cols[ix] = 0;
+    for (int j = 0; j < nocc; j++) cols[occ[j] % n] = 1;
+    for (int ix = 0; ix < n; ix++)
+        if (cols[ix]) cols[ncols++] = ix;
     /* Exact squared Euclidean distance transform in cell units: first the distance to the
      * nearest occupied cell of the same column, by two sweeps over the rows (row-major, so
      * they vectorise), then the 1-D parabola transform along every row.  "No obstacle in the
      * column" must stay finite for the parabola intersections: BIG exceeds any true value. */
     const double BIG = 2.0 * n + 2.0;
     double *D = g->dist;
-    for (int ix = 0; ix < n; ix++) D[ix] = (cs[ix + 1] > cs[ix]) ? 0.0 : BIG;
-    for (int iy = 1; iy < n; iy++) {
+    /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
+    int t = 0;
+    for (int iy = 0; iy < n; iy++) {
         double *row = D + (size_t)iy * n;
-        const double *above = row - n;
-        const int *c = cs + (size_t)iy * n;
-        for (int ix = 0; ix < n; ix++) {
-            double up = above[ix] + 1.0;
-            row[ix] = (c[ix + 1] > c[ix]) ? 0.0 : (up < BIG ? up : BIG);
+        if (iy == 0) {
+            for (int ix = 0; ix < n; ix++) row[ix] = BIG;
+        } else {
+            const double *above = row - n;
+            for (int ix = 0; ix < n; ix++) {
+                double up = above[ix] + 1.0;
+                row[ix] = up < BIG ? up : BIG;
+            }
         }
+        const int end = (iy + 1) * n;
+        for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
     }
     for (int iy = n - 2; iy >= 0; iy--) {
         double *row = D + (size_t)iy * n;
         const double *below = row + n;
         for (int ix = 0; ix < n; ix++) {
-            double dn = below[ix] + 1.0;
-            if (dn < row[ix]) row[ix] = dn;
+            double dn = below[ix] + 1.0, r = row[ix];
+            row[ix] = dn < r ? dn : r;
         }
     }
     if (g->npts > 0) {
         for (size_t c = 0; c < nn; c++) D[c] = D[c] * D[c];
-        for (int iy = 0; iy < n; iy++) dt1d(D + (size_t)iy * n, n, g->work, g->iwork, g->inv2);
+        for (int iy = 0; iy < n; iy++)
+            dt1d(D + (size_t)iy * n, n, cols, ncols, g->work, g->iwork, g->inv2);
         const double res = g->set.resolution;
         for (size_t c = 0; c < nn; c++) D[c] = sqrt(D[c]) * res;
     } else {
@@ -175,59 +239,63 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
     return 0;
 }
 
+/* Cell index range [lo, hi] along one axis of the coordinates [a - h, a + h], clipped to the
+ * grid (hi < lo when it misses).  Clamping before the conversion keeps huge values defined;
+ * for v >= 0 the truncation equals floor. */
+static inline void cell_span(const adp_grid *g, double a, double h, int *lo, int *hi) {
+    const double v0 = (a - h - g->origin) * g->inv_res, v1 = (a + h - g->origin) * g->inv_res;
+    *lo = v0 < 0.0 ? 0 : (v0 >= (double)g->n ? g->n : (int)v0);
+    *hi = v1 < 0.0 ? -1 : (v1 >= (double)(g->n - 1) ? g->n - 1 : (int)v1);
+}
+
 /* Exact test of the endpoints in the cells within radius h of (qx, qy) against the full box. */
+/* Exact test of the endpoints in the cells of the rectangle [qx -+ ex] x [qy -+ ey] (which
+ * must contain the part of the box being decided) against the full box. */
 static int points_near_in_box(const adp_grid *g, const adp_box *box, double x, double y, double c,
-                              double s, double qx, double qy, double h) {
+                              double s, double qx, double qy, double ex, double ey) {
     const int n = g->n;
-    int ix0 = (int)floor((qx - h - g->origin) * g->inv_res);
-    int ix1 = (int)floor((qx + h - g->origin) * g->inv_res);
-    int iy0 = (int)floor((qy - h - g->origin) * g->inv_res);
-    int iy1 = (int)floor((qy + h - g->origin) * g->inv_res);
-    if (ix0 < 0) ix0 = 0;
-    if (iy0 < 0) iy0 = 0;
-    if (ix1 > n - 1) ix1 = n - 1;
-    if (iy1 > n - 1) iy1 = n - 1;
+    int ix0, ix1, iy0, iy1;
+    cell_span(g, qx, ex, &ix0, &ix1);
+    if (ix0 > ix1) return 0;
+    cell_span(g, qy, ey, &iy0, &iy1);
+    /* the endpoints of cells ix0..ix1 of one row are contiguous in the CSR layout */
+    const double *pts = g->pts;
+    const double hx = box->hx, hy = box->hy;
     for (int iy = iy0; iy <= iy1; iy++) {
-        for (int ix = ix0; ix <= ix1; ix++) {
-            long cell = (long)iy * n + ix;
-            for (int j = g->cell_start[cell]; j < g->cell_start[cell + 1]; j++) {
-                double dx = g->pts[2 * j] - x, dy = g->pts[2 * j + 1] - y;
-                double lx = c * dx + s * dy, ly = -s * dx + c * dy;
-                if (fabs(lx) <= box->hx && fabs(ly) <= box->hy) return 1;
-            }
+        const int *row = g->cell_start + (long)iy * n;
+        const int j1 = row[ix1 + 1];
+        for (int j = row[ix0]; j < j1; j++) {
+            double dx = pts[2 * j] - x, dy = pts[2 * j + 1] - y;
+            double lx = c * dx + s * dy, ly = -s * dx + c * dy;
+            if (fabs(lx) <= hx && fabs(ly) <= hy) return 1;
         }
     }
     return 0;
 }
 
-/* Sub-box (centre (qx, qy), half sizes (hx, hy), same orientation as the full box). */
+/* Sub-box of split level `lev` (centre (qx, qy), half sizes box->ax/ay[lev], same orientation
+ * as the full box); d is the distance field at its centre. */
 static int subbox_collides(const adp_grid *g, const adp_box *box, double x, double y, double c,
-                           double s, double qx, double qy, double hx, double hy, double h,
-                           double d) {
-    const double e = g->err;
+                           double s, double qx, double qy, int lev, double d) {
+    const double e = g->err, h = box->ah[lev];
     if (d < ADP_FAR) {
         if (d - e > h) return 0;
-        if (d + e < (hx < hy ? hx : hy)) return 1;
+        if (d + e < box->amin[lev]) return 1;
     } else if (g->npts == 0) {
         return 0;
     }
-    /* small enough: the endpoints of the few cells around it are tested exactly (two cells
-     * measured fastest: deeper splitting costs more lookups than it saves point tests) */
-    if (h <= 2.0 * g->set.resolution) return points_near_in_box(g, box, x, y, c, s, qx, qy, h);
-    /* split into quadrants; a thin box is split only along its long side */
-    double ax = hx, ay = hy;
-    int sx = 2, sy = 2;
-    if (hx > 2.0 * hy) sy = 1;
-    else if (hy > 2.0 * hx) sx = 1;
-    ax = hx / sx;
-    ay = hy / sy;
-    const double ah = sqrt(ax * ax + ay * ay);
+    /* small enough: the endpoints of the few cells around it are tested exactly */
+    if (h <= ADP_LEAF_CELLS * g->set.resolution || lev + 1 >= ADP_BOX_LEVELS)
+        return points_near_in_box(g, box, x, y, c, s, qx, qy, h, h);
+    /* split into quadrants; a thin box is split only along its long side (adp_box_make) */
+    const int sx = box->sx[lev + 1], sy = box->sy[lev + 1];
+    const double ax = box->ax[lev + 1], ay = box->ay[lev + 1];
     for (int i = 0; i < sx; i++) {
         double ox = (sx == 1) ? 0.0 : (i == 0 ? -ax : ax);
         for (int j = 0; j < sy; j++) {
             double oy = (sy == 1) ? 0.0 : (j == 0 ? -ay : ay);
             double px = qx + c * ox - s * oy, py = qy + s * ox + c * oy;
-            if (subbox_collides(g, box, x, y, c, s, px, py, ax, ay, ah, adp_grid_dist(g, px, py)))
+            if (subbox_collides(g, box, x, y, c, s, px, py, lev + 1, adp_grid_dist(g, px, py)))
                 return 1;
         }
     }
@@ -236,5 +304,18 @@ static int subbox_collides(const adp_grid *g, const adp_box *box, double x, doub
 
 int adp_grid_box_collides_slow(const adp_grid *g, const adp_box *box, double x, double y,
                                double c, double s, double d_centre) {
-    return subbox_collides(g, box, x, y, c, s, x, y, box->hx, box->hy, box->half_diag, d_centre);
+    if (box->half_diag > ADP_LEAF_CELLS * g->set.resolution)
+        return subbox_collides(g, box, x, y, c, s, x, y, 0, d_centre);
+    /* A box of a few cells (the Jackal's on a 5 cm grid) is decided in one pass over the
+     * endpoints of the cells of its axis-aligned bounding box, after the distance field's
+     * quick accept (in adp_grid_box_collides) and quick reject. */
+    if (d_centre < ADP_FAR) {
+        if (d_centre - g->err > box->half_diag) return 0;
+        if (d_centre + g->err < box->amin[0]) return 1;
+    } else if (g->npts == 0) {
+        return 0;
+    }
+    const double ac = fabs(c), as = fabs(s);
+    return points_near_in_box(g, box, x, y, c, s, x, y, box->hx * ac + box->hy * as,
+                              box->hx * as + box->hy * ac);
 }

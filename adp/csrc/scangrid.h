@@ -34,19 +34,52 @@ typedef struct {
     int max_pts;
     double *work;    /* scratch for the distance transform */
     int *iwork;
+    int *cols;       /* n scratch: the columns that hold an endpoint */
+    int *occ;        /* max_pts scratch: the occupied cells, ascending */
+    double *trig;    /* 2*max_pts: cos, sin of each beam of the layout below */
+    int trig_n;      /* beams in the table (0: none) */
+    double trig_amin, trig_ainc;
     double *inv2;    /* 1/(2k), k = 0..n */
     long build_ns;
     int built;
 } adp_grid;
 
-/* The footprint: an oriented box centred on the base (half sizes include the inflation). */
+/* Split levels precomputed for the exact check (enough for a 50 m box down to 1 cm). */
+#define ADP_BOX_LEVELS 16
+
+/* The footprint: an oriented box centred on the base (half sizes include the inflation), and
+ * the sub-boxes of the exact check: level 0 is the box itself; level l+1 splits every level-l
+ * sub-box into sx x sy children (2 x 2, or 2 x 1 / 1 x 2 when it is more than twice as long
+ * as wide) of half sizes (ax, ay), half-diagonal ah and smaller half side amin. */
 typedef struct {
     double hx, hy;
-    double half_diag; /* sqrt(hx^2 + hy^2), see adp_box_make */
+    double half_diag; /* sqrt(hx^2 + hy^2) */
+    double ax[ADP_BOX_LEVELS], ay[ADP_BOX_LEVELS], ah[ADP_BOX_LEVELS], amin[ADP_BOX_LEVELS];
+    int sx[ADP_BOX_LEVELS], sy[ADP_BOX_LEVELS];
 } adp_box;
 
 static inline adp_box adp_box_make(double hx, double hy) {
-    adp_box b = {hx, hy, sqrt(hx * hx + hy * hy)};
+    adp_box b;
+    b.hx = hx;
+    b.hy = hy;
+    b.half_diag = sqrt(hx * hx + hy * hy);
+    double ax = hx, ay = hy;
+    for (int l = 0; l < ADP_BOX_LEVELS; l++) {
+        int sx = 1, sy = 1;
+        if (l > 0) {
+            sx = sy = 2;
+            if (ax > 2.0 * ay) sy = 1;
+            else if (ay > 2.0 * ax) sx = 1;
+            ax /= sx;
+            ay /= sy;
+        }
+        b.sx[l] = sx;
+        b.sy[l] = sy;
+        b.ax[l] = ax;
+        b.ay[l] = ay;
+        b.ah[l] = l == 0 ? b.half_diag : sqrt(ax * ax + ay * ay);
+        b.amin[l] = ax < ay ? ax : ay;
+    }
     return b;
 }
 

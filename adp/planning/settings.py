@@ -77,8 +77,11 @@ class CostWeights:
 class CostSettings:
     """Parameters of the critics."""
 
-    clearance_cap: float = 0.3
-    """Clearance (m, base centre to nearest scan point) above which the obstacle critic is 0."""
+    clearance_cap: float = 0.6
+    """Clearance (m, base centre to nearest scan point) above which the obstacle critic is 0.
+    Measured from the centre, so the footprint (half-width 0.215 m, half-diagonal 0.333 m)
+    is 0.27-0.39 m from the obstacle at the cap; a cap of 0.3 m only woke the critic once a
+    corner was within a few centimetres of contact."""
     free_cap: float = 2.0
     """Clearance (m) counted as fully free space."""
     inflation_radius: float = 0.75
@@ -125,8 +128,11 @@ class MPPISettings:
     """Noise std of v (m/s)."""
     sigma_w: float = 0.166
     """Noise std of w (rad/s)."""
-    temperature: float = 0.572
-    """Softmax temperature lambda over the normalised costs."""
+    temperature: float = 0.1
+    """Softmax temperature lambda over the normalised costs.  The public value 0.572 is for
+    raw costs; over min-max normalised ones (a spread of about 1.7) it weights the samples
+    almost uniformly, so the nominal sequence barely moves: the robot crept at 0.2-0.6 m/s
+    with a 1.5 m/s limit and drifted into obstacles (train worlds, measured)."""
     collision_cost: float = 1e7
     """Added to the cost of a colliding sample."""
     iterations: int = 1

@@ -3,8 +3,8 @@
 The stack knows only what its laser shows and its odometry (pose and velocity, which the
 simulation reports as wheel odometry would): each scan goes into an occupancy map
 (``OccupancyMap``, C core), a global A* runs on that map at least once a second, the local goal
-is taken at a lookahead along that path, and the local controller plans at 20 Hz on the latest
-scan.  Nothing here reads the true world grid; only the simulation does.
+is the farthest point the robot sees along that path up to a lookahead (at least the horizon's
+reach), and the local controller plans at 20 Hz of simulated time on the latest scan.  Nothing here reads the true world grid; only the simulation does.
 
 ``Navigator`` is the robot side; ``Episode`` adds the simulation and the episode rules
 (success within 1 m of the goal, any contact is a collision, the clock starts once the robot
@@ -29,6 +29,8 @@ from adp.sim import jackal, laser
 from adp.sim.simulation import Simulation
 from adp.worlds import geometry
 
+SIGHT_TOLERANCE = 0.05
+"""Slack (m, one map cell) of the local goal's line-of-sight test against the path's own clearance."""
 LASER_INCREMENT = (laser.ANGLE_MAX - laser.ANGLE_MIN) / (laser.N_BEAMS - 1)
 
 
@@ -52,11 +54,15 @@ class NavSettings:
     replan_period: float = 1.0
     """Global A* on the robot's map at least this often (s); also whenever the path is lost."""
     lookahead: float = 2.0
-    """Local goal distance along the global path (m), at most; see ``sight_clearance``."""
+    """Local goal distance along the global path (m), at most; see ``sight_clearance``.  Never
+    less than the horizon's reach (max_speed times the schedule's horizon): the goal critic
+    scores a trajectory's end, so a goal nearer than the reach would favour slowing down."""
     sight_clearance: float = 0.25
     """The local goal is pulled back along the path until the straight line from the robot to
     it passes every mapped obstacle by at least this much (m; footprint half-width 0.215 m):
     a goal behind a corner would pull the local planner's goal critic into the corner."""
+    past_goal: float = 4.0
+    """The global path runs on this far (m) beyond the goal (see Navigator._past_goal)."""
     sight_step: float = 0.25
     """Spacing (m) of the candidate local goals along the path."""
     inflation: float = 0.3
@@ -81,7 +87,7 @@ class NavSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"NavSettings.{name} must be a finite number > 0, got {v!r}")
-        for name in ("inflation", "sight_clearance"):
+        for name in ("inflation", "sight_clearance", "past_goal"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"NavSettings.{name} must be a finite number >= 0, got {v!r}")
@@ -163,12 +169,20 @@ class Navigator:
         self.path: np.ndarray | None = None
         self._last_replan = -math.inf
         self.replans = 0
+        self.reach = 0.0
+        """max_speed times the horizon of the last cycle's schedule (m)."""
+        self.map_ns = 0
+        """Wall time (ns) spent in occupancy-map updates since reset (for the benchmarks)."""
+        self.replan_ns = 0
+        """Wall time (ns) spent in global replans (A*) since reset."""
 
     def reset(self, seed: int) -> None:
         self.map.reset()
         self.path = None
         self._last_replan = -math.inf
         self.replans = 0
+        self.reach = 0.0
+        self.map_ns = self.replan_ns = 0
         self.controller.reset(seed)
 
     def observe(self, ranges: np.ndarray, pose: tuple[float, float, float], t: float) -> None:
@@ -176,6 +190,7 @@ class Navigator:
         x, y, yaw = pose
         lx = x + jackal.LASER_OFFSET_X * math.cos(yaw)
         ly = y + jackal.LASER_OFFSET_X * math.sin(yaw)
+        t0 = time.perf_counter_ns()
         self.map.update(
             ranges,
             laser.ANGLE_MIN,
@@ -184,20 +199,47 @@ class Navigator:
             laser.RANGE_MAX,
             (lx, ly, yaw),
         )
+        t1 = time.perf_counter_ns()
+        self.map_ns += t1 - t0
         if self.path is None or t - self._last_replan >= self.settings.replan_period:
             self.replan((x, y), t)
+            self.replan_ns += time.perf_counter_ns() - t1
 
     def replan(self, xy: tuple[float, float], t: float) -> None:
         """A* on the robot's map; with less inflation when the full one leaves no way through."""
         goal = (float(self.goal[0]), float(self.goal[1]))
+        # The robot may leave the mapped area (past the goal, say): plan from the nearest map cell.
+        ms = self.map.settings
+        eps = 0.5 * ms.resolution
+        xy = (
+            min(max(xy[0], ms.x_min + eps), ms.x_max - eps),
+            min(max(xy[1], ms.y_min + eps), ms.y_max - eps),
+        )
         self._last_replan = t
         self.replans += 1
         for inflation in (self.settings.inflation, 0.5 * self.settings.inflation, 0.0):
             path = self.map.plan(xy, goal, inflation)
             if path is not None:
-                self.path = path
+                self.path = self._past_goal(path)
                 return
         self.path = None  # the map shows no way at all: head for the goal directly
+
+    def _past_goal(self, path: np.ndarray) -> np.ndarray:
+        """The path with a straight run of ``past_goal`` metres beyond the goal, along its
+        final approach: success is being within 1 m of the goal, not stopping at it, and a
+        local goal that ends at the goal would make the goal critic brake for it."""
+        d = self.settings.past_goal
+        if d <= 0 or len(path) < 2:
+            return path
+        end = path[-1]
+        back = np.hypot(*(path - end).T)
+        far = np.nonzero(back >= 1.0)[0]
+        ref = path[far[-1]] if len(far) else path[0]
+        u = end - ref
+        n = math.hypot(u[0], u[1])
+        if n < 1e-9:
+            return path
+        return np.vstack([path, end + u * (d / n)])
 
     def local_goal(self, xy: tuple[float, float]) -> np.ndarray:
         """World-frame local goal: the farthest point along the global path, up to the
@@ -206,12 +248,13 @@ class Navigator:
         if self.path is None or len(self.path) < 2:
             return self.goal.copy()
         st = self.settings
-        n = max(1, int(math.ceil(st.lookahead / st.sight_step - 1e-9)))
-        dists = np.minimum(st.lookahead, st.sight_step * np.arange(1, n + 1))
+        lookahead = max(st.lookahead, self.reach)
+        n = max(1, int(math.ceil(lookahead / st.sight_step - 1e-9)))
+        dists = np.minimum(lookahead, st.sight_step * np.arange(1, n + 1))
         cands = np.array([lookahead_point(self.path, xy, float(d))[0] for d in dists])
         if st.sight_clearance <= 0:
             return cands[-1]
-        obst = self._obstacles_near(xy, st.lookahead + st.sight_clearance)
+        obst = self._obstacles_near(xy, lookahead + st.sight_clearance)
         if len(obst) == 0:
             return cands[-1]
         p = np.asarray(xy, dtype=np.float64)
@@ -226,7 +269,15 @@ class Navigator:
         dx = rel[:, None, 0] - t * seg[None, :, 0]
         dy = rel[:, None, 1] - t * seg[None, :, 1]
         clear = np.hypot(dx, dy).min(axis=0)
-        ok = np.nonzero(clear >= st.sight_clearance)[0]
+        # Where the path itself runs closer than sight_clearance (a gap planned with reduced
+        # inflation), the line of sight need only be as clear as the path up to there.
+        path_clear = np.minimum.accumulate(
+            np.hypot(
+                cands[None, :, 0] - obst[:, None, 0], cands[None, :, 1] - obst[:, None, 1]
+            ).min(axis=0)
+        )
+        need = np.minimum(st.sight_clearance, path_clear - SIGHT_TOLERANCE)
+        ok = np.nonzero(clear >= need)[0]
         return cands[ok[-1]] if len(ok) else cands[0]
 
     def _obstacles_near(self, xy: tuple[float, float], radius: float) -> np.ndarray:
@@ -253,6 +304,7 @@ class Navigator:
     ) -> tuple[float, float, PlanResult, np.ndarray]:
         """One cycle: observe, then the local controller's command; also returns the local goal."""
         self.observe(ranges, pose, t)
+        self.reach = self.settings.max_speed * float(np.sum(dts))
         lg = self.local_goal((pose[0], pose[1]))
         g = to_robot_frame(lg, pose)
         s = Situation(
@@ -331,6 +383,8 @@ class Episode:
         self.cycles = 0
         self.last: CycleInfo | None = None
         self.scan = np.full(laser.N_BEAMS, laser.RANGE_MAX)
+        self._t0 = 0.0
+        self._tick = 0
 
     def reset(self, grid: np.ndarray, seed: int) -> np.ndarray:
         """Load `grid`, put the robot at the (perturbed) start, reseed everything; first scan."""
@@ -342,6 +396,8 @@ class Episode:
         self.prev_cmd = (0.0, 0.0)
         self.planner_ns_total = self.planner_ns_max = self.cycles = 0
         self.last = None
+        self._t0 = self.sim.sim_time
+        self._tick = 0
         self.scan = self.sim.scan()
         return self.scan
 
@@ -367,7 +423,14 @@ class Episode:
         ns = time.perf_counter_ns() - t0
         self.sim.command(v, w)
         self.prev_cmd = (v, w)
-        self.sim.step(self.settings.cycle)
+        # Advance to the next planner tick on the simulation's own clock.  When the physics
+        # rate is not a multiple of the planner rate (20 Hz over 50 Hz physics is 2.5 steps),
+        # stepping "one cycle" each time would round every cycle alike (to 2 steps: a 25 Hz
+        # planner and a 0.2 s decision period); aiming at the tick alternates 2 and 3 steps,
+        # so the planner runs at its rate on average and the clock never drifts.
+        self._tick += 1
+        due = self._t0 + self._tick * self.settings.cycle - self.sim.sim_time
+        self.sim.step(max(due, 0.5 / self.sim.physics_hz))
         self.cycles += 1
         self.planner_ns_total += ns
         self.planner_ns_max = max(self.planner_ns_max, ns)

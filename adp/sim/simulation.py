@@ -2,9 +2,9 @@
 
 Construct once per process and reuse across episodes: `load_world(grid)` moves the pooled
 cylinder bodies into the new world (about 1 ms once the pool exists), `reset(pose, seed)` puts
-the robot back.  Physics runs at `physics_hz` (default 50 Hz, the
-Jackal controller's rate, with 10 solver iterations; see README "Simulation"); `step(seconds)` advances a whole number of
-physics steps.  Wall time is split into `physics_ns` (drive, stepSimulation, contact checks) and
+the robot back.  Physics runs at `physics_hz` (default 60 Hz, three steps per 20 Hz planner
+cycle, with 10 solver iterations; tracking is the same at 50-240 Hz, see tests/test_sim_drive.py
+and README "Simulation"); `step(seconds)` advances a whole number of physics steps.  Wall time is split into `physics_ns` (drive, stepSimulation, contact checks) and
 `laser_ns` (scans) so benchmarks can attribute it.
 """
 
@@ -31,7 +31,7 @@ START_PERTURB_YAW = 0.05
 class Simulation:
     """pybullet world + Jackal + laser behind a small API; see the module docstring."""
 
-    def __init__(self, physics_hz: float = 50.0, solver_iterations: int = 10) -> None:
+    def __init__(self, physics_hz: float = 60.0, solver_iterations: int = 10) -> None:
         if not (math.isfinite(physics_hz) and 10.0 <= physics_hz <= 2000.0):
             raise ConfigError(f"physics_hz must be in [10, 2000], got {physics_hz!r}")
         if not (isinstance(solver_iterations, int) and 1 <= solver_iterations <= 1000):

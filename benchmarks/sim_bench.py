@@ -1,0 +1,311 @@
+"""Whole-episode speed of the closed loop on one core (issue 3).
+
+Runs MPPI-DDP (the MPPI planner on the DDP schedule T = 2, N = 20, p = 1.7, the decremental
+mode's constant initial action) at 1.5 m/s over 20 official BARN worlds spread over the index
+range, through ``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
+reports the real-time factor (simulated seconds per wall second) with the wall time split into:
+
+- physics: drive, stepSimulation and contact checks (``Simulation.timers()``);
+- laser: the 720-beam scans (C ray caster plus noise);
+- planner: the local planner call (scan-grid build + plan in the C core, from the planner's
+  own counters) and the Python around it;
+- mapping: occupancy-map updates; A*: global replans (``Navigator`` counters);
+- policy: 0 for a fixed schedule; the cost an ADP policy would add is measured on the same
+  observations (the initial actor's forward pass, once per decision) and reported apart;
+- rest: everything else (observation building, rules, Python glue).
+
+Wall time counts waiting for the core when the machine is busy; the real-time factor on
+process CPU time is printed next to it (and the load averages are stored).
+
+The floor is the bare ``stepSimulation`` cost per simulated second at the physics rate (and at
+100 Hz for comparison), measured in the same process on one of the worlds.
+
+    python benchmarks/sim_bench.py [--quick] [--json PATH] [--cpu N]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pybullet as p  # noqa: E402
+
+from adp.evaluation.episode import (  # noqa: E402
+    PolicySource,
+    constant_policy,
+    initial_actor_policy,
+    make_env,
+    run_episode,
+)
+from adp.methods import get_method  # noqa: E402
+from adp.planning.settings import PlannerConfig  # noqa: E402
+from adp.worlds.layout import official_world_dir, world_ids  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+METHOD = "MPPI-DDP"
+SPEED = 1.5
+TARGET_RTF = 50.0
+PARTS = (
+    "physics",
+    "laser",
+    "grid_build",
+    "plan_core",
+    "planner_py",
+    "mapping",
+    "astar",
+    "policy",
+    "rest",
+)
+
+
+def pin_one_core(cpu: int | None) -> int | None:
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    allowed = sorted(os.sched_getaffinity(0))
+    core = allowed[-1] if cpu is None else cpu
+    os.sched_setaffinity(0, {core})
+    return core
+
+
+def spread_ids(ids: list[int], count: int) -> list[int]:
+    """`count` world ids spread evenly over the sorted index range."""
+    ids = sorted(ids)
+    if len(ids) <= count:
+        return ids
+    return [ids[int(round(i))] for i in np.linspace(0, len(ids) - 1, count)]
+
+
+class PlanCounters:
+    """Wraps a planner's plan() to add up the core's own counters (grid build, plan)."""
+
+    def __init__(self, planner: Any) -> None:
+        self.grid_ns = 0
+        self.core_ns = 0
+        self.plans = 0
+        inner = planner.plan
+
+        def plan(*args: Any, **kw: Any) -> Any:
+            r = inner(*args, **kw)
+            self.grid_ns += r.counters.grid_build_ns
+            self.core_ns += r.counters.ns
+            self.plans += 1
+            return r
+
+        planner.plan = plan
+
+
+def floor_ms_per_sim_s(env: Any, hz: float, steps: int) -> float:
+    """Bare stepSimulation at `hz` with the robot in the loaded world (ms per simulated s)."""
+    c = env.sim.client
+    p.setPhysicsEngineParameter(fixedTimeStep=1.0 / hz, physicsClientId=c)
+    try:
+        for _ in range(20):
+            p.stepSimulation(physicsClientId=c)
+        t0 = time.perf_counter_ns()
+        for _ in range(steps):
+            p.stepSimulation(physicsClientId=c)
+        wall = (time.perf_counter_ns() - t0) / 1e6
+    finally:
+        p.setPhysicsEngineParameter(fixedTimeStep=env.sim.dt, physicsClientId=c)
+    return wall / (steps / hz)
+
+
+def run(worlds_dir: Path, ids: list[int], seed: int) -> dict[str, Any]:
+    method = get_method(METHOD)
+    env = make_env(method, worlds_dir, SPEED)
+    try:
+        const = constant_policy(env.mapping.initial_action())
+        obs_dim = int(np.prod(env.observation_space.shape or (0,)))
+        actor = initial_actor_policy(env.mapping, obs_dim)
+        policy_ns: list[int] = []
+
+        def fn(obs: np.ndarray) -> np.ndarray:
+            # time an ADP-style decision on this observation, act with the constant schedule
+            t0 = time.perf_counter_ns()
+            actor(obs)
+            policy_ns.append(time.perf_counter_ns() - t0)
+            return const(obs)
+
+        source = PolicySource(fn)
+        counters = PlanCounters(env.controller.planner)
+        nav = env.episode.navigator
+        episodes = []
+        for wid in ids:
+            t0s = env.sim.timers()
+            g0, c0, n0 = counters.grid_ns, counters.core_ns, len(policy_ns)
+            p0 = sum(policy_ns)
+            wall0 = time.perf_counter_ns()
+            cpu0 = time.process_time_ns()
+            res = run_episode(
+                env, method, source, world_dir_name=worlds_dir.name, world_id=wid, seed=seed
+            )
+            wall = time.perf_counter_ns() - wall0
+            cpu = time.process_time_ns() - cpu0
+            t1s = env.sim.timers()
+            ep = env.episode
+            pol = sum(policy_ns) - p0
+            parts = {
+                "physics": t1s["physics_ns"] - t0s["physics_ns"],
+                "laser": t1s["laser_ns"] - t0s["laser_ns"],
+                "grid_build": counters.grid_ns - g0,
+                "plan_core": counters.core_ns - c0,
+                "mapping": nav.map_ns,
+                "astar": nav.replan_ns,
+            }
+            # Episode.planner_ns_total covers observe (map, A*) + local goal + controller call
+            parts["planner_py"] = ep.planner_ns_total - sum(
+                parts[k] for k in ("grid_build", "plan_core", "mapping", "astar")
+            )
+            parts["policy"] = 0  # a fixed schedule; the actor's measured cost is `adp_policy`
+            parts["rest"] = wall - pol - sum(parts.values())
+            sim_s = env.sim.sim_time
+            episodes.append(
+                {
+                    "world_id": wid,
+                    "outcome": res.outcome,
+                    "sim_s": sim_s,
+                    "wall_s": (wall - pol) / 1e9,
+                    "cpu_s": (cpu - pol) / 1e9,
+                    "cycles": ep.cycles,
+                    "decisions": len(policy_ns) - n0,
+                    "rtf": sim_s / ((wall - pol) / 1e9),
+                    "ms": {k: v / 1e6 for k, v in parts.items()},
+                    "adp_policy_ms": pol / 1e6,
+                }
+            )
+            print(
+                f"  world {wid:3d}: {res.outcome:9s} sim {sim_s:6.1f} s  RTF {episodes[-1]['rtf']:5.1f}",
+                flush=True,
+            )
+        floors = {
+            f"{int(hz)}hz": floor_ms_per_sim_s(env, hz, 500)
+            for hz in sorted({env.sim.physics_hz, 100.0})
+        }
+        return {
+            "episodes": episodes,
+            "floor_ms_per_sim_s": floors,
+            "physics_hz": env.sim.physics_hz,
+            "policy_us_median": statistics.median(policy_ns) / 1e3 if policy_ns else 0.0,
+        }
+    finally:
+        env.close()
+
+
+def summarise(r: dict[str, Any]) -> dict[str, Any]:
+    eps = r["episodes"]
+    sim = sum(e["sim_s"] for e in eps)
+    wall = sum(e["wall_s"] for e in eps)
+    cpu = sum(e["cpu_s"] for e in eps)
+    per = {k: sum(e["ms"][k] for e in eps) / sim for k in PARTS}
+    pol = sum(e["adp_policy_ms"] for e in eps) / sim
+    cycles = sum(e["cycles"] for e in eps)
+    return {
+        "sim_s": sim,
+        "wall_s": wall,
+        "rtf": sim / wall,
+        "rtf_cpu": sim / cpu,
+        "rtf_median_episode": statistics.median(e["rtf"] for e in eps),
+        "ms_per_sim_s": per,
+        "ms_per_sim_s_total": sum(per.values()),
+        "cycles_per_sim_s": cycles / sim,
+        "us_per_cycle": {k: sum(e["ms"][k] for e in eps) * 1e3 / cycles for k in PARTS},
+        "adp_policy_ms_per_sim_s": pol,
+        "rtf_with_adp_policy": sim / (wall + pol * sim / 1e3),
+        "outcomes": {
+            o: sum(e["outcome"] == o for e in eps) for o in sorted({e["outcome"] for e in eps})
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="5 worlds instead of 20")
+    ap.add_argument(
+        "--json", type=Path, default=REPO / "results/bench/sim.json", help="output JSON path"
+    )
+    ap.add_argument(
+        "--cpu", type=int, default=None, help="core to pin to (default: the last allowed one)"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="episode seed")
+    args = ap.parse_args(argv)
+    wdir = official_world_dir()
+    if wdir is None:
+        raise SystemExit(
+            "no official BARN worlds: set ADP_BARN_DIR (or put them in ../shared/barn)"
+        )
+    core = pin_one_core(args.cpu)
+    ids = spread_ids(world_ids(wdir), 5 if args.quick else 20)
+    load0 = os.getloadavg()
+    r = run(wdir, ids, args.seed)
+    load1 = os.getloadavg()
+    s = summarise(r)
+    hz = r["physics_hz"]
+    print()
+    print(
+        f"{METHOD} at {SPEED} m/s, {len(ids)} BARN worlds, physics {hz:g} Hz, {s['cycles_per_sim_s']:.1f} planner cycles per simulated s"
+    )
+    print()
+    print("| part | ms per simulated s | us per cycle | share |")
+    print("|---|---:|---:|---:|")
+    for k in PARTS:
+        ms = s["ms_per_sim_s"][k]
+        print(
+            f"| {k} | {ms:.2f} | {s['us_per_cycle'][k]:.0f} | {ms / s['ms_per_sim_s_total']:.0%} |"
+        )
+    print(f"| **total** | **{s['ms_per_sim_s_total']:.2f}** | | |")
+    print()
+    fl = r["floor_ms_per_sim_s"]
+    print(
+        f"real-time factor: {s['rtf']:.1f}x (median episode {s['rtf_median_episode']:.1f}x; "
+        f"on process CPU time {s['rtf_cpu']:.1f}x), target {TARGET_RTF:g}x"
+    )
+    print(
+        "floor (bare stepSimulation): "
+        + ", ".join(f"{k} {v:.2f} ms per simulated s ({1e3 / v:.0f}x)" for k, v in fl.items())
+    )
+    print(
+        f"ADP policy (initial actor, per decision): {r['policy_us_median']:.0f} us median, {s['adp_policy_ms_per_sim_s']:.2f} ms per simulated s -> RTF {s['rtf_with_adp_policy']:.1f}x with it"
+    )
+    print(f"outcomes: {s['outcomes']}")
+    out = {
+        "benchmark": "sim",
+        "quick": args.quick,
+        "method": METHOD,
+        "max_speed": SPEED,
+        "worlds": ids,
+        "world_dir": str(wdir),
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpu_pinned": core,
+        },
+        "loadavg_start": load0,
+        "loadavg_end": load1,
+        "physics_hz": hz,
+        "planner_settings": PlannerConfig(kind=get_method(METHOD).planner).core_dict(),
+        "summary": s,
+        "floor_ms_per_sim_s": fl,
+        "policy_us_median": r["policy_us_median"],
+        "target_rtf": TARGET_RTF,
+        "target_met": s["rtf"] >= TARGET_RTF,
+        "episodes": r["episodes"],
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
