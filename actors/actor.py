@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import signal
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -138,8 +139,11 @@ class Actor:
         return 0 if data is None else int(data["version"])
 
     # --- the loop -------------------------------------------------------------------------
-    def run(self) -> int:
+    def run(self, early_signals: Sequence[int] = ()) -> int:
+        """Run until stopped; ``early_signals`` non-empty: a stop signal came before now."""
         self._install_signals()
+        if early_signals:
+            self.stopping = True
         remove_stale_temps(self.rd.ensure_actor_dir(self.actor_id), older_than_s=0)
         policy = self.latest_policy() or self.initial_policy()
         limit = self.cfg.actors.max_episodes
@@ -263,6 +267,10 @@ class Actor:
 
     def _install_signals(self) -> None:
         def handler(signum: int, frame: FrameType | None) -> None:
+            # Once only: under SLURM a cancel sends SIGTERM to every process of the job and the
+            # job script passes its own on, so a second one can land in the cleanup below.
+            if self.stopping:
+                return
             self.stopping = True
             raise Stop(signal.Signals(signum).name)
 
@@ -270,5 +278,6 @@ class Actor:
             signal.signal(s, handler)
 
 
-def main(run_dir: str, actor_id: int) -> int:
-    return Actor(run_dir, actor_id).run()
+def main(run_dir: str, actor_id: int, early_signals: Sequence[int] = ()) -> int:
+    """``adp actor``; ``early_signals``: stop signals caught while starting (see actors.cli)."""
+    return Actor(run_dir, actor_id).run(early_signals)

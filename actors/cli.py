@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
+
+
+def catch_stop_signals() -> list[int]:
+    """Note SIGTERM / SIGUSR1 from now on, before the seconds of heavy imports: SLURM may send
+    its time-limit signal early, and the default action would kill the process.  The actor
+    stops at once if the returned list is not empty once its own handlers are installed."""
+    caught: list[int] = []
+    for sig in (signal.SIGTERM, signal.SIGUSR1):
+        signal.signal(sig, lambda signum, _frame: caught.append(signum))
+    return caught
 
 
 def cmd_actor(args: argparse.Namespace) -> int:
+    early = catch_stop_signals()
     from actors.actor import main
 
     actor_id = args.actor_id
@@ -15,7 +27,7 @@ def cmd_actor(args: argparse.Namespace) -> int:
         if env is None:
             raise SystemExit("adp actor: --actor-id is required (or set ADP_ACTOR_ID)")
         actor_id = int(env)
-    return main(args.run_dir, actor_id)
+    return main(args.run_dir, actor_id, early)
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

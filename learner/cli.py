@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import signal
 
 
 def cmd_learner(args: argparse.Namespace) -> int:
+    # Note SIGTERM / SIGUSR1 before the seconds of heavy imports (SLURM may send its time-limit
+    # signal early; the default action would kill the process without saving anything).
+    early: list[int] = []
+    for sig in (signal.SIGTERM, signal.SIGUSR1):
+        signal.signal(sig, lambda signum, _frame: early.append(signum))
     from learner.service import main
 
-    return main(args.run_dir)
+    return main(args.run_dir, early)
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -17,6 +17,7 @@ import os
 import shutil
 import signal
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -33,7 +34,13 @@ from adp.envs.actions import ActionMapping
 from adp.errors import TransportError
 from adp.policy import ActorSpec
 from adp.rundir import RunDir
-from adp.runstate import CheckpointMetrics, EpisodeMetrics, UpdateMetrics, append_metric
+from adp.runstate import (
+    CheckpointMetrics,
+    EpisodeMetrics,
+    UpdateMetrics,
+    append_metric,
+    read_heartbeats,
+)
 from adp.transport import read_episode
 from learner.faults import failpoint
 from learner.nstep import nstep_transitions
@@ -47,6 +54,9 @@ from learner.state import (
     save_model,
 )
 from learner.td3 import Learner, TD3Config
+
+DRAIN_S = 30.0
+"""Seconds a learner stopped by the STOP file waits for the actors' last episodes."""
 
 
 def _open_replay(folder: Path, capacity: int, batch: int, st: IngestState | None) -> ReplayBuffer:
@@ -238,9 +248,13 @@ class LearnerService:
         self._rate_t, self._rate_u, self._rate_x = now, u, x
 
     # --- the loop -------------------------------------------------------------------------
-    def run(self) -> int:
+    def run(self, early_signals: Sequence[int] = ()) -> int:
+        """Run until stopped; ``early_signals`` non-empty: a stop signal came before now (the
+        learner then only saves and publishes)."""
         lc = self.cfg.learner
         self._install_signals()
+        if early_signals:
+            self.stopping = True
         last_ingest = -math.inf
         try:
             while not self._should_stop():
@@ -258,17 +272,35 @@ class LearnerService:
                     continue
                 metrics = self.learner.run(budget)
                 u = self.learner.num_updates
-                if u % lc.log_every == 0 or budget < lc.log_every:
+                # Log when a multiple of log_every was passed (u need not land on one: the
+                # budget after the warm-up is rarely a multiple), or when a round ends early.
+                if u // lc.log_every > (u - budget) // lc.log_every or budget < lc.log_every:
                     self.log(metrics)
                 if u - self.ingest.updates_at_publish >= lc.checkpoint_every:
                     self.publish()
                 if u % lc.state_every < budget:
                     self.save_state()
         finally:
+            if not self.stopping:  # the STOP file: take in what the stopping actors still write
+                self.drain()
             self.publish()
             self.save_state()
             self._save_ingest()
         return 0
+
+    def drain(self, timeout: float = DRAIN_S) -> None:
+        """After STOP: ingest until every actor that has a heartbeat says ``stopped`` (each
+        finishes its episode in flight first), at most ``timeout`` s, so that a stopped run
+        leaves no transition file behind.  Not on a signal: then the learner must exit at once
+        (what is left is ingested when it resumes)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            beats = read_heartbeats(self.rd)
+            done = all(e.heartbeat is None or e.heartbeat.state == "stopped" for e in beats)
+            self.ingest_ready()
+            if done or self.stopping or time.monotonic() > deadline:
+                return
+            time.sleep(min(0.5, self.cfg.learner.ingest_interval))
 
     def _should_stop(self) -> bool:
         return self.stopping or self.rd.stop_path.exists()
@@ -281,5 +313,6 @@ class LearnerService:
             signal.signal(s, handler)
 
 
-def main(run_dir: str) -> int:
-    return LearnerService(run_dir).run()
+def main(run_dir: str, early_signals: Sequence[int] = ()) -> int:
+    """``adp learner``; ``early_signals``: stop signals caught while starting (learner.cli)."""
+    return LearnerService(run_dir).run(early_signals)

@@ -42,6 +42,9 @@ for adp_pid in "${adp_pids[@]}"; do
     if [ "$adp_rc" -eq 0 ] && [ "$adp_status" -ne 0 ]; then adp_rc=$adp_status; fi
 done
 if [ "$adp_signal" = "$ADP_TIME_SIGNAL" ] && [ "$adp_rc" -eq 0 ]; then
+    # Requeueing cancels this job: SLURM's SIGTERM must neither replace the time signal in the
+    # record nor kill the commands writing it (children inherit the ignored signal).
+    trap '' TERM
     if [ "$ADP_REQUEUE" = 1 ] && [ ! -e "$ADP_STOP_FILE" ] && scontrol requeue "$SLURM_JOB_ID"; then
         adp_record REQUEUED 0
         echo "adp job: requeued after the time-limit signal" >&2

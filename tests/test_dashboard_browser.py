@@ -1,5 +1,6 @@
 """The dashboard page in headless Chromium: actors, checkpoints, curves and the episode viewer
-show the run's numbers.
+show the run's numbers.  The first run is a real short training (``adp local``), checked
+against its own files; the second a synthetic one with recorded episodes and evaluations.
 
 Needs Debian's ``chromium`` (installed here with apt-get when absent; never a downloaded
 browser build) and Playwright's Python package (the dev extra).  Set
@@ -8,9 +9,11 @@ browser build) and Playwright's Python package (the dev extra).  Set
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -18,7 +21,8 @@ from typing import Any
 import pytest
 
 from adp.dashboard.server import BackgroundServer
-from adp.dashboard.synthetic import SyntheticRun, build_run
+from adp.dashboard.synthetic import build_run
+from adp.rundir import RunDir
 
 pytestmark = pytest.mark.browser
 
@@ -66,25 +70,37 @@ def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
         context.close()
 
 
+LOCAL_OVERRIDES = [
+    "run.world_ids=[0, 1]",
+    "learner.batch_size=32",
+    "learner.warmup_transitions=64",
+    "learner.replay_size=8192",
+    "learner.checkpoint_every=50",
+    "learner.log_every=20",
+    "learner.ingest_interval=0.2",
+    "learner.critic_hidden=[64, 64]",
+    "learner.feature_hidden=[32]",
+]
+
+
 @pytest.fixture(scope="module")
-def run_dirs(tmp_path_factory: pytest.TempPathFactory) -> list[SyntheticRun]:
-    """The runs the page shows.  A realistic synthetic run for now; once a short local
-    training exists, build the first one with it here instead (the checks read the numbers
-    from the run directory's own files through the API, not from the synthetic builder)."""
+def run_dirs(tmp_path_factory: pytest.TempPathFactory, generated_worlds: Path) -> list[RunDir]:
+    """The runs the page shows: a real short training (``adp local``, 45 s, two actors) and a
+    synthetic run with recorded episodes and evaluation results (which a short training has
+    not got: the learner deletes the transition files it consumed)."""
     root = tmp_path_factory.mktemp("runs")
-    return [
-        build_run(root / "adp-ddp-start", name="adp-ddp-start", checkpoints=12, episodes=900),
-        build_run(
-            root / "adp-slow",
-            name="adp-slow",
-            checkpoints=8,
-            episodes=500,
-            seed=5,
-            skill=0.4,
-            recorded=0,
-            evaluations=False,
-        ),  # fmt: skip
-    ]
+    real = root / "adp-local"
+    done = subprocess.run(
+        [
+            sys.executable, "-m", "adp.cli", "local", "--config", str(REPO / "configs" / "debug.yaml"),
+            "--actors", "2", "--budget", "45s", "--run-dir", str(real),
+            f"run.worlds={generated_worlds}", "run.name=adp-local", *LOCAL_OVERRIDES,
+        ],
+        capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    synth = build_run(root / "adp-ddp-start", name="adp-ddp-start", checkpoints=12, episodes=900)
+    return [RunDir.open(real), synth.rundir]
 
 
 def _api(url: str, path: str) -> Any:
@@ -95,34 +111,48 @@ def _api(url: str, path: str) -> Any:
         return json.loads(r.read())
 
 
-def test_page_shows_the_run(browser: Any, run_dirs: list[SyntheticRun], tmp_path: Path) -> None:
-    with BackgroundServer([r.rundir.path for r in run_dirs], squeue=False) as url:
+def _file_records(run: RunDir, kind: str) -> list[dict[str, Any]]:
+    lines = run.metrics_path("learner").read_text().splitlines()
+    return [r for r in map(json.loads, lines) if r["kind"] == kind]
+
+
+def test_page_shows_the_run(browser: Any, run_dirs: list[RunDir], tmp_path: Path) -> None:
+    real = run_dirs[0]
+    with BackgroundServer([r.path for r in run_dirs], squeue=False) as url:
         page = browser.new_page()
         errors: list[str] = []
         page.on("pageerror", lambda exc: errors.append(str(exc)))
         page.goto(url)
         page.wait_for_selector("body[data-loaded='1']", timeout=20_000)
 
+        # The real run, against its own files: heartbeats, latest.json, metrics lines.
         actors = _api(url, "/api/runs/0/actors")["actors"]
         rows = page.locator("#actors tbody tr")
-        assert rows.count() == len(actors) == 4
+        assert rows.count() == len(actors) == len(real.heartbeat_ids()) == 2
         for a in actors:
+            beat = json.loads(real.heartbeat_path(a["actor_id"]).read_text())
             row = page.locator(f"#actors tr[data-actor='{a['actor_id']}']")
-            assert row.locator(".pill").inner_text() == a["status"]
-            assert row.locator("td").nth(3).inner_text() == f"{a['episodes_written']:,}"
-        assert page.locator("#actors .pill.stale").count() == 1
+            assert row.locator(".pill").inner_text() == a["status"] == beat["state"] == "stopped"
+            assert row.locator("td").nth(3).inner_text() == f"{beat['episodes_written']:,}"
+            assert beat["episodes_written"] >= 1
 
+        latest_file = json.loads((real.checkpoints_dir / "latest.json").read_text())
         ck = _api(url, "/api/runs/0/checkpoints")
         latest = page.locator("#checkpoints tr.latest")
-        assert latest.get_attribute("data-version") == str(ck["latest"]) == "12"
+        assert latest.get_attribute("data-version") == str(ck["latest"])
+        assert ck["latest"] == latest_file["version"] >= 3  # several checkpoints were published
         assert "latest" in latest.inner_text()
-        best = page.locator(f"#checkpoints tr[data-version='{ck['best']}']")
-        assert "best" in best.inner_text()
-        assert page.locator("#checkpoints a[download]").count() == 3  # the files kept on disk
+        on_disk = sorted(real.checkpoints_dir.glob("policy-*.pt"))
+        # learner.keep_checkpoints=3 newest, plus the best-scoring one when it is older.
+        assert page.locator("#checkpoints a[download]").count() == len(on_disk) in (3, 4)
 
-        updates = _api(url, "/api/runs/0/learner")["latest"]["updates"]
+        updates = _file_records(real, "update")[-1]["updates"]
+        assert _api(url, "/api/runs/0/learner")["latest"]["updates"] == updates
         card = page.locator("#learner-cards .card[data-key='updates'] .v")
         assert card.inner_text() == f"{updates:,}"
+        # The update lines keep up with training: the last one is at most log_every updates
+        # behind the last checkpoint (published on stop).
+        assert 0 <= _file_records(real, "checkpoint")[-1]["updates"] - updates <= 20
 
         curves = [_api(url, f"/api/runs/{i}/curves?group=split") for i in (0, 1)]
         n_series = sum(len(c["groups"]) for c in curves)  # both runs are compared by default
@@ -140,12 +170,18 @@ def test_page_shows_the_run(browser: Any, run_dirs: list[SyntheticRun], tmp_path
             f"document.querySelectorAll('#chart-success path.series').length == {n_series}"
         )
 
+        # The synthetic run: a stale actor, recorded episodes and evaluation tables.
+        page.locator("#runs button").nth(1).click()
+        page.wait_for_function("document.querySelector('#run-name').textContent == 'adp-ddp-start'")
+        page.wait_for_selector("#actors .pill.stale")
+        assert page.locator("#actors .pill.stale").count() == 1
+        first = _api(url, "/api/runs/1/episodes")["episodes"][0]
+        page.wait_for_selector(f"#episode-pick option[value='{first['file']}']", state="attached")
+
         # The episode viewer: world, path coloured by fidelity, plan, schedule.
-        listing = _api(url, "/api/runs/0/episodes")["episodes"]
-        first = listing[0]
         page.select_option("#episode-pick", first["file"])
         page.wait_for_selector("#episode:not([hidden]) #world svg .robot-path")
-        episode = _api(url, f"/api/runs/0/episode?file={first['file']}")
+        episode = _api(url, f"/api/runs/1/episode?file={first['file']}")
         assert page.locator("#world circle.obstacle").count() == len(episode["world"]["obstacles"])
         assert page.locator("#world .robot-path").get_attribute("data-points") == str(
             len(episode["poses"]["xyyaw"])

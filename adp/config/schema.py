@@ -9,7 +9,6 @@ methods; each yields (key, message) pairs.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 

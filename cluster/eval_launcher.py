@@ -1,0 +1,99 @@
+"""``adp eval --slurm``: an evaluation as a SLURM array job, one task per world.
+
+Registered as the ``adp.launchers`` entry point ``slurm-eval``; ``adp eval`` (in adp/, which
+never imports cluster/) hands it the parsed arguments and the :class:`EvalPlan` it resolved.
+Each array task runs ``adp eval`` on this machine's installation for its one world, with the
+same method, policy, speeds, runs and seed, appending to the same ``--out`` file: the results
+appender takes an ``flock`` and repairs a torn tail, so concurrent appends are safe, and a
+rerun of the same command skips the runs already recorded.  Only worlds with runs still
+missing get a task.  Script and logs go to ``<out>.slurm/`` (``slurm/`` and ``logs/`` inside).
+
+Resources (``slurm.cpus_per_task``, ``slurm.mem``, ``slurm.time``, partition, ...) come from the
+``slurm`` section of the policy's run (when ``--policy`` is a checkpoint of a run directory),
+else from the defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+
+from adp.config import Config, default_config
+from adp.errors import EvaluationError
+from adp.evaluation.runner import EvalPlan, pending
+from adp.methods import get_method
+from adp.rundir import RunDir
+from cluster.paths import check_job_path
+from cluster.render import WORLD_ID, Argv, ShellVar, adp_launcher
+from cluster.submit import Printer, submit_eval
+
+
+def eval_folder(out: Path) -> Path:
+    """Where the array's script and logs go: ``<out>.slurm`` beside the results file."""
+    return out.with_name(out.name + ".slurm")
+
+
+def eval_name(out: Path) -> str:
+    """A job name from the results file's stem (letters, digits, ``_`` and ``-`` only)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "-", out.stem).strip("-_") or "eval"
+
+
+def eval_config(plan: EvalPlan) -> Config:
+    """The config whose ``slurm`` section sizes the tasks: the policy's run's, else defaults."""
+    if plan.policy not in (None, "ddp"):
+        folder = Path(str(plan.policy)).resolve().parent
+        if folder.name == "checkpoints" and RunDir(folder.parent).config_path.is_file():
+            return RunDir.open(folder.parent).config
+    return default_config()
+
+
+def task_command(args: argparse.Namespace, plan: EvalPlan, out: Path, launcher: list[str]) -> Argv:
+    """``adp eval`` for the task's world (``$ADP_WORLD_ID``), everything else as given."""
+    cmd: list[str | ShellVar] = [*launcher, "eval", "--method", plan.method]
+    if getattr(args, "split", None) is not None:
+        cmd += ["--split", str(args.split)]  # keeps the records' world directory name "barn"
+    else:
+        cmd += ["--worlds", str(args.worlds) if args.worlds else str(plan.world_dir)]
+    cmd += ["--ids", WORLD_ID]
+    cmd += ["--max-speed", ",".join(repr(float(s)) for s in plan.max_speeds)]
+    cmd += ["--runs", str(plan.runs), "--seed", str(plan.base_seed), "--workers", "1"]
+    if plan.policy is not None:
+        cmd += ["--policy", str(plan.policy)]
+    cmd += ["--out", str(out)]
+    return cmd
+
+
+def launch(args: argparse.Namespace, plan: EvalPlan, *, echo: Printer = print) -> int:
+    """Submit the evaluation array; print its job id and how to follow it.  Exit code 0."""
+    method = get_method(plan.method)
+    if method.needs_policy and plan.policy is None:
+        raise EvaluationError(f"method {method.name} needs --policy CHECKPOINT (or --policy ddp)")
+    if not method.needs_policy and plan.policy is not None:
+        raise EvaluationError(f"method {method.name} has a fixed schedule and takes no --policy")
+    out = check_job_path(Path(args.out), "results file")
+    todo, done = pending(plan, out)
+    worlds = sorted({w for w, _, _ in todo})
+    if not worlds:
+        echo(f"all {done} runs of this evaluation are already in {out}; nothing to submit")
+        return 0
+    cfg = eval_config(plan)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    folder = eval_folder(out)
+    name = eval_name(out)
+    job_id = submit_eval(
+        cfg,
+        folder,
+        name=name,
+        worlds=worlds,
+        command=task_command(args, plan, out, adp_launcher(cfg.slurm)),
+        echo=echo,
+    )
+    echo(
+        f"  {len(todo)} runs to do ({done} already in {out}); every task appends to {out}\n"
+        f"follow it with:\n"
+        f"  squeue -j {job_id}\n"
+        f"  tail -f {folder}/logs/slurm-eval-{name}-{job_id}_*.err\n"
+        f"then: adp export {out}"
+    )
+    return 0

@@ -1,0 +1,95 @@
+"""Stop signals where SLURM sends them: before the training processes are ready (an early
+time-limit signal), twice (a cancel reaches every process and the job script passes its own
+on), and the learner's drain of the actors' last episodes after the STOP file."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from adp.config import load_config
+from adp.rundir import RunDir
+from learner.state import IngestState
+
+REPO = Path(__file__).resolve().parents[1]
+ADP = [sys.executable, "-m", "adp.cli"]
+SMALL = [
+    "learner.batch_size=32",
+    "learner.warmup_transitions=64",
+    "learner.critic_hidden=[64, 64]",
+    "learner.feature_hidden=[32]",
+    "learner.ingest_interval=0.2",
+]
+
+
+def make_run(tmp_path: Path, worlds: Path, *extra: str) -> RunDir:
+    cfg = load_config(
+        REPO / "configs" / "debug.yaml",
+        [*SMALL, f"run.worlds={worlds}", "run.world_ids=[0, 1]", *extra],
+    )
+    return RunDir.create(tmp_path / "run", cfg)
+
+
+@pytest.mark.slow
+def test_signal_caught_while_starting_stops_actor_and_learner_cleanly(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    from actors.actor import Actor
+    from learner.service import LearnerService
+
+    rd = make_run(tmp_path, generated_worlds)
+    actor = Actor(rd.path, 0)
+    assert actor.run([signal.SIGUSR1]) == 0  # what actors.cli hands on after an early signal
+    beat = json.loads(rd.heartbeat_path(0).read_text())
+    assert beat["state"] == "stopped" and beat["episodes_written"] == 0
+    assert LearnerService(rd.path).run([signal.SIGUSR1]) == 0
+    assert (rd.learner_state_dir / "model.pt").exists()
+    assert IngestState.load(rd.learner_state_dir) is not None
+
+
+@pytest.mark.slow
+def test_actor_survives_a_second_signal_while_stopping(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    rd = make_run(tmp_path, generated_worlds)
+    p = subprocess.Popen([*ADP, "actor", "--run-dir", str(rd.path), "--actor-id", "0"])
+    deadline = time.monotonic() + 90
+    while not rd.heartbeat_path(0).exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    # SLURM's cancel: SIGTERM to every process of the job, and the job script passes its own on.
+    p.send_signal(signal.SIGTERM)
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=30) == 0
+    assert json.loads(rd.heartbeat_path(0).read_text())["state"] == "stopped"
+
+
+@pytest.mark.slow
+def test_learner_stopped_by_file_takes_in_the_actors_last_episodes(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    rd = make_run(tmp_path, generated_worlds, "actors.episodes_per_policy=1")
+    learner = subprocess.Popen([*ADP, "learner", "--run-dir", str(rd.path)])
+    actor = subprocess.Popen([*ADP, "actor", "--run-dir", str(rd.path), "--actor-id", "0"])
+    folder = rd.actor_transitions_dir(0)
+    deadline = time.monotonic() + 120
+    # STOP while an episode is being written (a temp file): the actor finishes it after STOP,
+    # and the learner must still take it in before it exits.
+    while time.monotonic() < deadline:
+        st = IngestState.load(rd.learner_state_dir)
+        writing = folder.is_dir() and any(f.name.startswith(".") for f in folder.iterdir())
+        if st is not None and st.episodes >= 1 and writing:
+            break
+        time.sleep(0.02)
+    rd.stop_path.touch()
+    assert actor.wait(timeout=60) == 0
+    assert learner.wait(timeout=60) == 0
+    beat = json.loads(rd.heartbeat_path(0).read_text())
+    st = IngestState.load(rd.learner_state_dir)
+    assert st is not None and st.episodes == beat["episodes_written"] >= 1
+    assert rd.ready_episodes() == []
