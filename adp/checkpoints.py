@@ -33,7 +33,7 @@ import torch
 from adp.errors import CheckpointError
 from adp.fileio import FileFormatError, atomic_write_bytes, atomic_write_json, is_temp, read_json
 from adp.policy import Actor, ActorSpec
-from adp.rundir import CHECKPOINT_SUFFIX, parse_checkpoint_name
+from adp.rundir import checkpoint_name, parse_checkpoint_name
 
 FORMAT = "adp-policy"
 FORMAT_VERSION = 1
@@ -52,13 +52,6 @@ class CheckpointMeta:
     config_hash: str
     created_unix: float
     spec: ActorSpec
-
-
-def checkpoint_name(version: int) -> str:
-    """``policy-<version>.pt`` with the version zero-padded to six digits (``adp.rundir``)."""
-    if isinstance(version, bool) or not isinstance(version, int) or version < 0:
-        raise ValueError(f"policy version must be a non-negative int, got {version!r}")
-    return f"policy-{version:06d}{CHECKPOINT_SUFFIX}"
 
 
 def list_versions(checkpoint_dir: str | Path) -> list[int]:

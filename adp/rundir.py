@@ -84,6 +84,11 @@ def parse_episode_name(name: str) -> int | None:
     return int(match.group(1)) if match else None
 
 
+def checkpoint_name(version: int) -> str:
+    """``policy-<version>.pt``, the version zero-padded to six digits."""
+    return f"policy-{_index(version, 'policy version'):06d}{CHECKPOINT_SUFFIX}"
+
+
 def parse_checkpoint_name(name: str) -> int | None:
     """The version in ``policy-<v>.pt``, else None."""
     match = _CHECKPOINT_RE.fullmatch(name)
@@ -258,10 +263,7 @@ class RunDir:
         return self.actors_dir / f"{actor_name(actor_id)}.json"
 
     def checkpoint_path(self, version: int) -> Path:
-        return (
-            self.checkpoints_dir
-            / f"policy-{_index(version, 'policy version'):06d}{CHECKPOINT_SUFFIX}"
-        )
+        return self.checkpoints_dir / checkpoint_name(version)
 
     def metrics_path(self, name: str) -> Path:
         """``metrics/<name>.jsonl``; name such as ``learner`` or ``actor_name(3)``."""
