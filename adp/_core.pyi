@@ -76,7 +76,12 @@ class ScanGrid:
 
     def __init__(self, settings: dict[str, float] | None = None) -> None: ...
     def build(
-        self, ranges: Buffer, angle_min: float, angle_increment: float, range_min: float, range_max: float
+        self,
+        ranges: Buffer,
+        angle_min: float,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
     ) -> None:
         """Rebuild from (n,) float64 ranges; ValueError for NaN/inf, an empty scan or bad limits;
         RuntimeError while a plan reads the grid.  Releases the GIL."""
@@ -107,7 +112,9 @@ class Planner:
     buffers.  plan() releases the GIL and raises RuntimeError if the object is already
     planning in another thread."""
 
-    def __init__(self, kind: str, settings: dict[str, float | int] | None = None, seed: int = 0) -> None: ...
+    def __init__(
+        self, kind: str, settings: dict[str, float | int] | None = None, seed: int = 0
+    ) -> None: ...
     def plan(
         self,
         grid: ScanGrid,
@@ -162,6 +169,19 @@ def path_lookahead(
 ) -> float:
     """Project position onto the (n, 2) float64 polyline, walk distance along it, write the
     point into out (2,) float64 and return its arc length from the start."""
+
+def sight_goal(
+    path: Buffer,
+    position: tuple[float, float],
+    params: tuple[float, float, float, float],
+    logodds: Buffer,
+    geometry: tuple[float, float, float],
+    threshold: float,
+    out: Buffer,
+) -> None:
+    """The local goal in sight along the (n, 2) float64 path (localgoal.h): params are
+    (lookahead, step, clearance, tolerance), logodds the (nx, ny) float32 map with
+    geometry (x0, y0, res) and obstacle threshold; writes the point into out (2,) float64."""
 
 def map_update(
     logodds: Buffer,

@@ -125,3 +125,34 @@ def test_map_update_far_away_sensor_and_huge_ranges() -> None:
     assert _update(lo, st, pose=(1000.0, 1000.0, 0.0)) == 0
     assert _update(lo, st, scan_id=2, ranges=np.full(5, 1e300), max_range=1e300) >= 0
     assert np.isfinite(lo).all()
+
+
+def test_sight_goal_checks_its_inputs() -> None:
+    path = np.array([[0.0, 0.0], [0.0, 3.0]])
+    lo = np.zeros((30, 40), dtype=np.float32)
+    geo = (-1.0, -1.0, 0.1)
+    par = (2.0, 0.25, 0.25, 0.05)
+    out = np.empty(2)
+    _core.sight_goal(path, (0.0, 0.0), par, lo, geo, 0.0, out)
+    np.testing.assert_allclose(out, [0.0, 2.0])
+    with pytest.raises(ValueError, match="position"):
+        _core.sight_goal(path, (np.nan, 0.0), par, lo, geo, 0.0, out)
+    with pytest.raises(ValueError, match="lookahead and step"):
+        _core.sight_goal(path, (0.0, 0.0), (2.0, 0.0, 0.25, 0.05), lo, geo, 0.0, out)
+    with pytest.raises(ValueError, match="at most 1e6"):
+        _core.sight_goal(path, (0.0, 0.0), (1e9, 1e-3, 0.25, 0.05), lo, geo, 0.0, out)
+    with pytest.raises(ValueError, match="clearance and tolerance"):
+        _core.sight_goal(path, (0.0, 0.0), (2.0, 0.25, np.inf, 0.05), lo, geo, 0.0, out)
+    with pytest.raises(ValueError, match="resolution"):
+        _core.sight_goal(path, (0.0, 0.0), par, lo, (0.0, 0.0, 0.0), 0.0, out)
+    with pytest.raises(ValueError, match="path"):
+        _core.sight_goal(np.zeros((0, 2)), (0.0, 0.0), par, lo, geo, 0.0, out)
+    with pytest.raises(ValueError, match="path"):
+        _core.sight_goal(np.array([[0.0, np.inf], [1.0, 1.0]]), (0.0, 0.0), par, lo, geo, 0.0, out)
+    with pytest.raises(TypeError, match="logodds"):
+        _core.sight_goal(path, (0.0, 0.0), par, lo.astype(np.float64), geo, 0.0, out)
+    with pytest.raises(ValueError, match="out"):
+        _core.sight_goal(path, (0.0, 0.0), par, lo, geo, 0.0, np.empty(3))
+    # a robot far outside the map sees no obstacle: the farthest candidate
+    _core.sight_goal(path, (1e300, -1e300), par, lo, geo, 0.0, out)
+    assert np.all(np.isfinite(out))

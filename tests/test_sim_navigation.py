@@ -48,7 +48,7 @@ def test_local_goal_is_pulled_back_before_a_corner() -> None:
     assert np.hypot(*(g - far)) > 0.3, "the hidden lookahead point was not rejected"
     assert g[1] >= 4.0, "pulled back further than needed"
     seg = np.linspace(np.array(robot), g, 60)
-    occ = nav._obstacles_near(robot, 3.0)
+    occ = nav.map.obstacle_centres(robot, 3.0)
     d = np.hypot(seg[:, None, 0] - occ[None, :, 0], seg[:, None, 1] - occ[None, :, 1]).min()
     assert d >= nav.settings.sight_clearance
 
@@ -114,3 +114,41 @@ def test_global_path_runs_on_past_the_goal() -> None:
     np.testing.assert_allclose(end, [-2.25, 13.0 + nav.settings.past_goal], atol=0.06)
     g = nav.local_goal((-2.25, 12.0))
     assert g[1] > 13.5
+
+
+def test_local_goal_equals_its_numpy_twin_on_random_maps() -> None:
+    # The C local goal (adp/csrc/localgoal.c) against adp.planning.reference.sight_goal,
+    # bit for bit: random blocks, random polylines, robots on and beside the path.
+    from adp.planning.reference import sight_goal
+
+    rng = np.random.default_rng(7)
+    checked = pulled_back = 0
+    nav = _navigator()
+    for case in range(60):
+        nav.map.reset()
+        nav.settings = NavSettings(lookahead=float(rng.uniform(1.0, 3.5)))
+        k = int(rng.integers(2, 8))
+        steps = rng.uniform([-0.8, 0.2], [0.8, 1.5], size=(k, 2))
+        nav.path = np.cumsum(steps, axis=0) + (-2.25, 2.0)
+        for _ in range(int(rng.integers(2, 16))):  # blocks beside the path
+            x0, y0 = nav.path[int(rng.integers(0, k))] + rng.uniform(-1.0, 0.6, 2)
+            _block(nav, x0, x0 + rng.uniform(0.05, 0.5), y0, y0 + rng.uniform(0.05, 0.5))
+        nav.reach = float(rng.uniform(0.0, 4.0))
+        for _ in range(5):
+            i = int(rng.integers(0, k))
+            xy = (
+                float(nav.path[i, 0] + rng.normal(0, 0.3)),
+                float(nav.path[i, 1] + rng.normal(0, 0.3)),
+            )
+            st = nav.settings
+            want = sight_goal(
+                nav.path, xy, max(st.lookahead, nav.reach), st.sight_step,
+                st.sight_clearance, 0.05, nav.map,
+            )  # fmt: skip
+            got = nav.local_goal(xy)
+            assert np.array_equal(got, want), (case, xy, got, want)
+            far, _ = lookahead_point(nav.path, xy, max(st.lookahead, nav.reach))
+            pulled_back += not np.array_equal(got, far)
+            checked += 1
+    assert checked == 300
+    assert pulled_back > 30, f"the random maps hid the lookahead point only {pulled_back} times"

@@ -194,14 +194,8 @@ int adp_nearest_free(const uint8_t *blocked, int rows, int cols, int r, int c, i
     return 1;
 }
 
-double adp_path_lookahead(const double *pts, int n, double px, double py, double dist,
-                          double *out) {
-    if (n == 1) {
-        out[0] = pts[0];
-        out[1] = pts[1];
-        return 0.0;
-    }
-    /* Projection: the nearest point over all segments, the earliest on ties. */
+void adp_path_project(const double *pts, int n, double px, double py, adp_path_pos *pos) {
+    /* The nearest point over all segments, the earliest on ties. */
     int best_seg = 0;
     double best_t = 0.0, best_d2 = INFINITY, s_before = 0.0, s_best = 0.0;
     for (int k = 0; k + 1 < n; k++) {
@@ -220,14 +214,25 @@ double adp_path_lookahead(const double *pts, int n, double px, double py, double
         }
         s_before += sqrt(len2);
     }
-    /* Walk `dist` metres from the projection. */
+    pos->seg = best_seg;
+    pos->t = best_t;
+    pos->s = s_best;
+}
+
+double adp_path_walk(const double *pts, int n, const adp_path_pos *pos, double dist,
+                     double *out) {
+    if (n == 1) {
+        out[0] = pts[0];
+        out[1] = pts[1];
+        return 0.0;
+    }
     double remaining = dist > 0.0 ? dist : 0.0;
-    double s = s_best;
-    for (int k = best_seg; k + 1 < n; k++) {
+    double s = pos->s;
+    for (int k = pos->seg; k + 1 < n; k++) {
         double ax = pts[2 * k], ay = pts[2 * k + 1];
         double dx = pts[2 * k + 2] - ax, dy = pts[2 * k + 3] - ay;
         double len = sqrt(dx * dx + dy * dy);
-        double t0 = k == best_seg ? best_t : 0.0;
+        double t0 = k == pos->seg ? pos->t : 0.0;
         double avail = (1.0 - t0) * len;
         if (remaining <= avail && len > 0.0) {
             double t = t0 + remaining / len;
@@ -241,4 +246,11 @@ double adp_path_lookahead(const double *pts, int n, double px, double py, double
     out[0] = pts[2 * (n - 1)];
     out[1] = pts[2 * (n - 1) + 1];
     return s;
+}
+
+double adp_path_lookahead(const double *pts, int n, double px, double py, double dist,
+                          double *out) {
+    adp_path_pos pos = {0, 0.0, 0.0};
+    if (n > 1) adp_path_project(pts, n, px, py, &pos);
+    return adp_path_walk(pts, n, &pos, dist, out);
 }

@@ -42,4 +42,15 @@ int adp_nearest_free(const uint8_t *blocked, int rows, int cols, int r, int c, i
 double adp_path_lookahead(const double *pts, int n, double px, double py, double dist,
                           double *out);
 
+/* The two halves of adp_path_lookahead, for callers that walk several distances from one
+ * projection (the same arithmetic, so the same points). */
+typedef struct {
+    int seg;  /* segment of the projection */
+    double t; /* its parameter on that segment, in [0, 1] */
+    double s; /* arc length from the start of the polyline to the start of that segment */
+} adp_path_pos;
+void adp_path_project(const double *pts, int n, double px, double py, adp_path_pos *pos);
+double adp_path_walk(const double *pts, int n, const adp_path_pos *pos, double dist,
+                     double *out);
+
 #endif

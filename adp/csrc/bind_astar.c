@@ -7,6 +7,7 @@
 #include <stdlib.h>
 
 #include "astar.h"
+#include "localgoal.h"
 #include "mapping.h"
 
 /* Grids up to this many cells a side; far beyond the few hundred the project uses, small enough
@@ -180,6 +181,82 @@ static int finite_arg(double v, const char *name) {
     return -1;
 }
 
+static PyObject *py_sight_goal(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *pts_o, *l_o, *out_o;
+    double px, py;
+    adp_sight_params sp;
+    adp_map_view mv;
+    if (!PyArg_ParseTuple(args, "O(dd)(dddd)O(ddd)fO:sight_goal", &pts_o, &px, &py,
+                          &sp.lookahead, &sp.step, &sp.clearance, &sp.tolerance, &l_o, &mv.x0,
+                          &mv.y0, &mv.res, &mv.threshold, &out_o))
+        return NULL;
+    if (!isfinite(px) || !isfinite(py)) {
+        PyErr_Format(PyExc_ValueError, "position must be finite, got (%f, %f)", px, py);
+        return NULL;
+    }
+    if (!(isfinite(sp.lookahead) && sp.lookahead > 0.0) || !(isfinite(sp.step) && sp.step > 0.0)) {
+        PyErr_Format(PyExc_ValueError, "lookahead and step must be finite and > 0, got %f, %f",
+                     sp.lookahead, sp.step);
+        return NULL;
+    }
+    if (sp.lookahead / sp.step > 1e6) {
+        PyErr_Format(PyExc_ValueError, "lookahead / step is %g candidates; at most 1e6",
+                     sp.lookahead / sp.step);
+        return NULL;
+    }
+    if (!isfinite(sp.clearance) || !isfinite(sp.tolerance)) {
+        PyErr_Format(PyExc_ValueError, "clearance and tolerance must be finite, got %f, %f",
+                     sp.clearance, sp.tolerance);
+        return NULL;
+    }
+    if (finite_arg(mv.x0, "map origin x") || finite_arg(mv.y0, "map origin y")) return NULL;
+    if (!(mv.res > 0.0) || !isfinite(mv.res)) {
+        PyErr_Format(PyExc_ValueError, "map resolution must be > 0, got %f", mv.res);
+        return NULL;
+    }
+    Py_buffer p, L, o;
+    static const Py_ssize_t pshape[2] = {-1, 2}, oshape[1] = {2};
+    if (adp_buf_get(pts_o, "path", &p, ADP_F64, 2, pshape, 0) < 0) return NULL;
+    if (p.shape[0] < 1 || p.shape[0] > (Py_ssize_t)1 << 30) {
+        PyErr_SetString(PyExc_ValueError, "path must hold at least one point");
+        PyBuffer_Release(&p);
+        return NULL;
+    }
+    if (adp_check_finite(p.buf, p.shape[0] * 2, "path") < 0) {
+        PyBuffer_Release(&p);
+        return NULL;
+    }
+    if (adp_buf_get(l_o, "logodds", &L, ADP_F32, 2, NULL, 0) < 0) {
+        PyBuffer_Release(&p);
+        return NULL;
+    }
+    if (L.shape[0] < 1 || L.shape[1] < 1 || L.shape[0] > MAX_SIDE || L.shape[1] > MAX_SIDE) {
+        PyErr_Format(PyExc_ValueError, "logodds has shape (%zd, %zd); each side must be in [1, %d]",
+                     L.shape[0], L.shape[1], MAX_SIDE);
+        PyBuffer_Release(&L);
+        PyBuffer_Release(&p);
+        return NULL;
+    }
+    if (adp_buf_get(out_o, "out", &o, ADP_F64, 1, oshape, 1) < 0) {
+        PyBuffer_Release(&L);
+        PyBuffer_Release(&p);
+        return NULL;
+    }
+    mv.logodds = L.buf;
+    mv.nx = (int)L.shape[0];
+    mv.ny = (int)L.shape[1];
+    int rc;
+    Py_BEGIN_ALLOW_THREADS
+    rc = adp_sight_goal(p.buf, (int)p.shape[0], px, py, &sp, &mv, o.buf);
+    Py_END_ALLOW_THREADS
+    PyBuffer_Release(&o);
+    PyBuffer_Release(&L);
+    PyBuffer_Release(&p);
+    if (rc < 0) return PyErr_NoMemory();
+    Py_RETURN_NONE;
+}
+
 static PyObject *py_map_update(PyObject *self, PyObject *args) {
     (void)self;
     PyObject *l_o, *st_o, *r_o;
@@ -296,6 +373,10 @@ static PyMethodDef astar_methods[] = {
     {"path_lookahead", py_path_lookahead, METH_VARARGS,
      "path_lookahead(path, position, distance, out) -> s: project position onto the polyline, "
      "walk distance along it, write the point to out (2,) and return its arc length."},
+    {"sight_goal", py_sight_goal, METH_VARARGS,
+     "sight_goal(path, position, (lookahead, step, clearance, tolerance), logodds, "
+     "(x0, y0, res), threshold, out) -> None: the local goal in sight along the path "
+     "(localgoal.h), written to out (2,)."},
     {"map_update", py_map_update, METH_VARARGS,
      "map_update(logodds, stamp, scan_id, (x0, y0, res), (l_free, l_occ, l_min, l_max), "
      "max_range, ranges, angle_min, angle_increment, range_min, range_max, (x, y, yaw)) -> "

@@ -48,7 +48,7 @@ int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     size_t nn = (size_t)n * n;
     g->dist = malloc(nn * sizeof *g->dist);
     g->cell_start = malloc((nn + 1) * sizeof *g->cell_start);
-    g->work = malloc((size_t)(3 * n + 2) * sizeof *g->work);
+    g->work = malloc((size_t)(4 * n + 2) * sizeof *g->work); /* dt1d's 3n+1, a row */
     g->iwork = malloc((size_t)(n + 1) * sizeof *g->iwork);
     g->cols = malloc((size_t)n * sizeof *g->cols);
     g->inv2 = malloc((size_t)(n + 1) * sizeof *g->inv2);
@@ -82,11 +82,11 @@ void adp_grid_free(adp_grid *g) {
  * cols[1] < ... (the columns that hold an endpoint: the others carry f = BIG^2, which no
  * finite parabola ever loses to, so leaving them out changes no value).  work needs 3n+1
  * doubles, v n+1 ints, inv2
- * holds 1/(2k): the parabola intersections are only compared with each other and with the
+ * holds 1/(2k); the row ends up holding the distances, sqrt(out) * res: the parabola intersections are only compared with each other and with the
  * integer q, and at an exact tie both parabolas give the same value, so multiplying by the
  * reciprocal instead of dividing leaves the (integer-valued) result exact. */
 static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v,
-                 const double *inv2) {
+                 const double *inv2, double res) {
     double *z = work, *d = work + n + 1, *g = work + 2 * n + 1;
     /* g[p] = f[p] + p^2, the parabola offsets (exact: integers below 2^53) */
     for (int t = 0; t < nc; t++) g[cols[t]] = f[cols[t]] + (double)cols[t] * cols[t];
@@ -123,7 +123,7 @@ static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v
         }
         if (qb + 1 > qa) qa = qb + 1;
     }
-    memcpy(f, d, (size_t)n * sizeof *f);
+    for (int q = 0; q < n; q++) f[q] = sqrt(d[q]) * res;
 }
 
 int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle_min,
@@ -134,7 +134,7 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
         int *pc = realloc(g->pt_cell, (size_t)n_ranges * sizeof *pc);
         if (p != NULL) g->pts = p;
         if (pc != NULL) g->pt_cell = pc;
-        int *oc = realloc(g->occ, (size_t)n_ranges * sizeof *oc);
+        int *oc = realloc(g->occ, (size_t)3 * n_ranges * sizeof *oc); /* + 2 sort orders */
         if (oc != NULL) g->occ = oc;
         double *tr = realloc(g->trig, (size_t)2 * n_ranges * sizeof *tr);
         if (tr != NULL) g->trig = tr;
@@ -147,7 +147,6 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
     const size_t nn = (size_t)n * n;
     int *cs = g->cell_start;
     double *tmp = g->pts + 2 * (size_t)g->max_pts; /* unsorted endpoints */
-    memset(cs, 0, (nn + 1) * sizeof *cs);
     const double sx = g->set.sensor_x, sy = g->set.sensor_y, syaw = g->set.sensor_yaw;
     /* cos and sin of every beam, kept while the beam layout stays the same (it does for
      * every scan of one laser) */
@@ -172,20 +171,34 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
         tmp[2 * m] = px;
         tmp[2 * m + 1] = py;
         g->pt_cell[m++] = (int)c;
-        cs[c + 1]++;
     }
-    for (size_t c = 0; c < nn; c++) cs[c + 1] += cs[c];
     g->npts = m;
-    /* counting sort by cell: cs[c] runs up to the start of c+1, then shifts back */
-    int *occ = g->occ;
-    for (int j = 0; j < m; j++) {
-        int k = cs[g->pt_cell[j]]++;
-        g->pts[2 * k] = tmp[2 * j];
-        g->pts[2 * k + 1] = tmp[2 * j + 1];
-        occ[k] = g->pt_cell[j];
+    /* The endpoints sorted by cell, stably (the scan's order within a cell): an LSD radix
+     * sort of their indices, a byte of the cell index per pass, then the CSR offsets filled
+     * run by run -- the work grows with the endpoints, not with the n*n cells. */
+    int *occ = g->occ, *order = g->occ + g->max_pts, *spare = order + g->max_pts;
+    for (int j = 0; j < m; j++) order[j] = j;
+    for (unsigned shift = 0; shift < 32 && (nn - 1) >> shift; shift += 8) {
+        int count[257] = {0};
+        for (int j = 0; j < m; j++) count[((unsigned)g->pt_cell[j] >> shift & 255u) + 1]++;
+        for (int b = 0; b < 256; b++) count[b + 1] += count[b];
+        for (int j = 0; j < m; j++) {
+            const int o = order[j];
+            spare[count[(unsigned)g->pt_cell[o] >> shift & 255u]++] = o;
+        }
+        int *swap = order;
+        order = spare;
+        spare = swap;
     }
-    for (size_t c = nn; c > 0; c--) cs[c] = cs[c - 1];
-    cs[0] = 0;
+    size_t cnext = 0; /* cs[c] = the first endpoint of a cell >= c */
+    for (int k = 0; k < m; k++) {
+        const int o = order[k], c = g->pt_cell[o];
+        g->pts[2 * k] = tmp[2 * o];
+        g->pts[2 * k + 1] = tmp[2 * o + 1];
+        occ[k] = c;
+        for (; cnext <= (size_t)c; cnext++) cs[cnext] = k;
+    }
+    for (; cnext <= nn; cnext++) cs[cnext] = m;
     /* the occupied cells, ascending (row by row), and the columns that hold any of them */
     int nocc = 0;
     for (int j = 0; j < m; j++)
@@ -201,38 +214,42 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
      * column" must stay finite for the parabola intersections: BIG exceeds any true value. */
     const double BIG = 2.0 * n + 2.0;
     double *D = g->dist;
-    /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
-    int t = 0;
-    for (int iy = 0; iy < n; iy++) {
-        double *row = D + (size_t)iy * n;
-        if (iy == 0) {
-            for (int ix = 0; ix < n; ix++) row[ix] = BIG;
-        } else {
-            const double *above = row - n;
-            for (int ix = 0; ix < n; ix++) {
-                double up = above[ix] + 1.0;
-                row[ix] = up < BIG ? up : BIG;
-            }
-        }
-        const int end = (iy + 1) * n;
-        for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
-    }
-    for (int iy = n - 2; iy >= 0; iy--) {
-        double *row = D + (size_t)iy * n;
-        const double *below = row + n;
-        for (int ix = 0; ix < n; ix++) {
-            double dn = below[ix] + 1.0, r = row[ix];
-            row[ix] = dn < r ? dn : r;
-        }
-    }
-    if (g->npts > 0) {
-        for (size_t c = 0; c < nn; c++) D[c] = D[c] * D[c];
-        for (int iy = 0; iy < n; iy++)
-            dt1d(D + (size_t)iy * n, n, cols, ncols, g->work, g->iwork, g->inv2);
-        const double res = g->set.resolution;
-        for (size_t c = 0; c < nn; c++) D[c] = sqrt(D[c]) * res;
-    } else {
+    if (g->npts == 0) {
         for (size_t c = 0; c < nn; c++) D[c] = ADP_FAR;
+    } else {
+        /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
+        int t = 0;
+        for (int iy = 0; iy < n; iy++) {
+            double *row = D + (size_t)iy * n;
+            if (iy == 0) {
+                for (int ix = 0; ix < n; ix++) row[ix] = BIG;
+            } else {
+                const double *above = row - n;
+                for (int ix = 0; ix < n; ix++) {
+                    double up = above[ix] + 1.0;
+                    row[ix] = up < BIG ? up : BIG;
+                }
+            }
+            const int end = (iy + 1) * n;
+            for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
+        }
+        /* Upward sweep, from the last row to the first, each row then finished while it is
+         * in cache: squared, transformed along the row, square-rooted and scaled.  `prev`
+         * keeps row iy + 1 as the sweep left it (cell units, not squared). */
+        double *prev = g->work + 3 * n + 2;
+        const double res = g->set.resolution;
+        for (int iy = n - 1; iy >= 0; iy--) {
+            double *row = D + (size_t)iy * n;
+            if (iy < n - 1) {
+                for (int ix = 0; ix < n; ix++) {
+                    double dn = prev[ix] + 1.0, r = row[ix];
+                    row[ix] = dn < r ? dn : r;
+                }
+            }
+            memcpy(prev, row, (size_t)n * sizeof *prev);
+            for (int ix = 0; ix < n; ix++) row[ix] = row[ix] * row[ix];
+            dt1d(row, n, cols, ncols, g->work, g->iwork, g->inv2, res);
+        }
     }
     g->built = 1;
     g->build_ns = adp_now_ns() - t0;

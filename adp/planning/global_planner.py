@@ -289,6 +289,20 @@ class OccupancyMap:
             axis=1,
         )
 
+    def obstacle_centres(self, xy: tuple[float, float], radius: float) -> np.ndarray:
+        """Centres (m, 2) of the obstacle cells (log-odds above the threshold) in the square
+        window of half-side `radius` around xy: the cells from cell_of(xy - radius) to
+        cell_of(xy + radius) inclusive, clipped to the map."""
+        s = self.settings
+        i0, j0 = self.cell_of(xy[0] - radius, xy[1] - radius)
+        i1, j1 = self.cell_of(xy[0] + radius, xy[1] + radius)
+        i0, j0 = max(i0, 0), max(j0, 0)
+        i1, j1 = min(i1 + 1, s.shape[0]), min(j1 + 1, s.shape[1])
+        if i0 >= i1 or j0 >= j1:
+            return np.zeros((0, 2))
+        occ = np.argwhere(self.logodds[i0:i1, j0:j1] > s.occupied_threshold)
+        return self.cells_to_xy(occ + (i0, j0)) if len(occ) else np.zeros((0, 2))
+
     def plan(
         self, start_xy: tuple[float, float], goal_xy: tuple[float, float], inflation_m: float
     ) -> np.ndarray | None:

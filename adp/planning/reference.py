@@ -4,8 +4,10 @@ test oracle (parity tests) and as the numpy baseline of the benchmark.
 It covers the schedules, the rollout, the scan grid (distance field by brute force) and the
 exact footprint check, the critics and their normalisation, DWA selection, and the DDP
 sampler, MPPI and Log-MPPI given their noise (drawn by the caller, or read back from the C
-planner with ``Planner.last_noise()``).  The specification is in adp/csrc/rollout.h,
-scangrid.h, costs.h and planners.h; nothing here calls the C core.
+planner with ``Planner.last_noise()``), and the navigation stack's line-of-sight local goal.
+The specification is in adp/csrc/rollout.h, scangrid.h, costs.h, planners.h and
+localgoal.h; nothing here calls the C core's planners (the local goal's candidates come from
+``lookahead_point``, tested on its own).
 """
 
 from __future__ import annotations
@@ -464,3 +466,48 @@ def mppi_warm_start(
     U = prev_U[j].copy()
     U[:, 0] = np.clip(U[:, 0], limits.v_min, v_max)
     return U
+
+
+# ----------------------------------------------------------------------------- local goal
+
+
+def sight_goal(
+    path: np.ndarray,
+    xy: tuple[float, float],
+    lookahead: float,
+    step: float,
+    clearance: float,
+    tolerance: float,
+    occupancy_map: Any,
+) -> np.ndarray:
+    """The local goal of adp/csrc/localgoal.h (Navigator.local_goal) for an (n >= 2, 2) path
+    and an ``OccupancyMap``."""
+    from adp.planning.global_planner import lookahead_point
+
+    n = max(1, int(math.ceil(lookahead / step - 1e-9)))
+    dists = np.minimum(lookahead, step * np.arange(1, n + 1))
+    cands = np.array([lookahead_point(path, xy, float(d))[0] for d in dists])
+    if clearance <= 0:
+        return cands[-1]
+    p = np.asarray(xy, dtype=np.float64)
+    obst = occupancy_map.obstacle_centres(xy, lookahead + clearance)
+    obst = obst[np.hypot(*(obst - p).T) > clearance]
+    if len(obst) == 0:
+        return cands[-1]
+    seg = cands - p  # (n, 2)
+    len2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
+    rel = obst - p  # (m, 2)
+    t = np.clip(
+        (rel[:, None, 0] * seg[None, :, 0] + rel[:, None, 1] * seg[None, :, 1]) / len2, 0.0, 1.0
+    )
+    dx = rel[:, None, 0] - t * seg[None, :, 0]
+    dy = rel[:, None, 1] - t * seg[None, :, 1]
+    clear = np.hypot(dx, dy).min(axis=0)
+    path_clear = np.minimum.accumulate(
+        np.hypot(cands[None, :, 0] - obst[:, None, 0], cands[None, :, 1] - obst[:, None, 1]).min(
+            axis=0
+        )
+    )
+    need = np.minimum(clearance, path_clear - tolerance)
+    ok = np.nonzero(clear >= need)[0]
+    return cands[ok[-1]] if len(ok) else cands[0]

@@ -21,8 +21,9 @@ from typing import Protocol
 
 import numpy as np
 
+from adp import _core
 from adp.evaluation.score import run_score
-from adp.planning.global_planner import MapSettings, OccupancyMap, lookahead_point
+from adp.planning.global_planner import MapSettings, OccupancyMap
 from adp.planning.planners import Planner, PlanResult
 from adp.planning.scan import Scan
 from adp.sim import jackal, laser
@@ -244,54 +245,30 @@ class Navigator:
     def local_goal(self, xy: tuple[float, float]) -> np.ndarray:
         """World-frame local goal: the farthest point along the global path, up to the
         lookahead, that the robot sees past every mapped obstacle with ``sight_clearance``
-        (the nearest candidate when none does); the goal itself when there is no path."""
+        (the nearest candidate when none does); the goal itself when there is no path.
+
+        Candidates lie every ``sight_step`` metres along the path from the robot's projection
+        on it; obstacles are the map's obstacle cells within the lookahead (plus the
+        clearance) less those the robot already stands next to, which cannot be passed any
+        wider.  Where the path itself runs closer than ``sight_clearance`` (a gap planned with
+        reduced inflation), the line of sight need only be as clear as the path up to there,
+        less ``SIGHT_TOLERANCE``.  The C core computes it (adp/csrc/localgoal.h); the numpy
+        twin ``adp.planning.reference.sight_goal`` is its test oracle."""
         if self.path is None or len(self.path) < 2:
             return self.goal.copy()
         st = self.settings
-        lookahead = max(st.lookahead, self.reach)
-        n = max(1, int(math.ceil(lookahead / st.sight_step - 1e-9)))
-        dists = np.minimum(lookahead, st.sight_step * np.arange(1, n + 1))
-        cands = np.array([lookahead_point(self.path, xy, float(d))[0] for d in dists])
-        if st.sight_clearance <= 0:
-            return cands[-1]
-        obst = self._obstacles_near(xy, lookahead + st.sight_clearance)
-        if len(obst) == 0:
-            return cands[-1]
-        p = np.asarray(xy, dtype=np.float64)
-        # obstacles the robot already stands next to cannot be passed any wider
-        obst = obst[np.hypot(*(obst - p).T) > st.sight_clearance]
-        if len(obst) == 0:
-            return cands[-1]
-        seg = cands - p  # (n, 2)
-        len2 = np.maximum((seg * seg).sum(axis=1), 1e-12)
-        rel = obst - p  # (m, 2)
-        t = np.clip(rel @ seg.T / len2, 0.0, 1.0)  # (m, n)
-        dx = rel[:, None, 0] - t * seg[None, :, 0]
-        dy = rel[:, None, 1] - t * seg[None, :, 1]
-        clear = np.hypot(dx, dy).min(axis=0)
-        # Where the path itself runs closer than sight_clearance (a gap planned with reduced
-        # inflation), the line of sight need only be as clear as the path up to there.
-        path_clear = np.minimum.accumulate(
-            np.hypot(
-                cands[None, :, 0] - obst[:, None, 0], cands[None, :, 1] - obst[:, None, 1]
-            ).min(axis=0)
+        ms = self.map.settings
+        out = np.empty(2)
+        _core.sight_goal(
+            self.path,
+            (float(xy[0]), float(xy[1])),
+            (max(st.lookahead, self.reach), st.sight_step, st.sight_clearance, SIGHT_TOLERANCE),
+            self.map.logodds,
+            (ms.x_min, ms.y_min, ms.resolution),
+            ms.occupied_threshold,
+            out,
         )
-        need = np.minimum(st.sight_clearance, path_clear - SIGHT_TOLERANCE)
-        ok = np.nonzero(clear >= need)[0]
-        return cands[ok[-1]] if len(ok) else cands[0]
-
-    def _obstacles_near(self, xy: tuple[float, float], radius: float) -> np.ndarray:
-        """Centres (m, 2) of the mapped obstacle cells within `radius` (square window) of xy."""
-        m = self.map
-        ms = m.settings
-        i0, j0 = m.cell_of(xy[0] - radius, xy[1] - radius)
-        i1, j1 = m.cell_of(xy[0] + radius, xy[1] + radius)
-        i0, j0 = max(i0, 0), max(j0, 0)
-        i1, j1 = min(i1 + 1, ms.shape[0]), min(j1 + 1, ms.shape[1])
-        if i0 >= i1 or j0 >= j1:
-            return np.zeros((0, 2))
-        occ = np.argwhere(m.logodds[i0:i1, j0:j1] > ms.occupied_threshold)
-        return m.cells_to_xy(occ + (i0, j0)) if len(occ) else np.zeros((0, 2))
+        return out
 
     def command(
         self,
