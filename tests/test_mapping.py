@@ -214,3 +214,30 @@ def test_bad_scans_raise_typed_errors() -> None:
         m.update(ok, 0.0, 0.1, 0.1, float("nan"), pose)
     assert not m.known().any()
     m.update(np.ones(0), 0.0, 0.1, 0.1, 30.0, pose)  # an empty scan is no error
+
+
+def test_a_scan_equals_its_beams_one_by_one() -> None:
+    # The core walks several beams at once (mapping.c, walk_lanes); the result must be the
+    # union of the single beams: occupied where any beam hit, free wherever another beam
+    # passed, whatever the order of the walks.
+    rng = np.random.default_rng(5)
+    pose = (1.0, 0.3, 0.4)
+    ranges = circle_scan(pose, (3.0, 0.5), 0.4)
+    ranges = np.where(rng.random(N_BEAMS) < 0.5, ranges, rng.uniform(0.2, 12.0, N_BEAMS))
+    ranges[rng.random(N_BEAMS) < 0.05] = np.nan  # skipped readings among them
+    whole = small_map()
+    n_whole = whole.update(ranges, ANGLE_MIN, ANGLE_INC, 0.1, 30.0, pose)
+    occupied = np.zeros(whole.settings.shape, dtype=bool)
+    touched = np.zeros(whole.settings.shape, dtype=bool)
+    for k in range(N_BEAMS):
+        one = np.full(N_BEAMS, np.nan)
+        one[k] = ranges[k]
+        m = small_map()
+        m.update(one, ANGLE_MIN, ANGLE_INC, 0.1, 30.0, pose)
+        occupied |= m.logodds > 0
+        touched |= m.logodds != 0
+    s = whole.settings
+    want = np.where(occupied, s.l_occ, np.where(touched, s.l_free, 0.0)).astype(np.float32)
+    np.testing.assert_array_equal(whole.logodds, want)
+    assert n_whole == int(touched.sum())
+    assert occupied.sum() > 50 and touched.sum() > 2000

@@ -66,32 +66,66 @@ static int cell_index(double u, int n) {
     return i < 0 ? 0 : (i >= n ? n - 1 : i);
 }
 
-/* Mark free every cell the segment crosses, the last one too unless skip_last. */
-static void traverse(ctx *c, double u0, double v0, double u1, double v1, int skip_last) {
-    const int nx = c->p->nx, ny = c->p->ny;
+/* One beam's walk through the grid (Amanatides-Woo): the cell k = i * ny + j it is in, the
+ * steps left, and the parametric distances to the next cell boundary along each axis. */
+typedef struct {
+    long k, sk_i;
+    int i, j, ie, je, si, sj, steps, mark_last;
+    double tmu, tmv, tdu, tdv;
+} walk;
+
+static void walk_init(walk *w, int nx, int ny, double u0, double v0, double u1, double v1,
+                      int skip_last) {
     int i = cell_index(u0, nx), j = cell_index(v0, ny);
-    int ie = cell_index(u1, nx), je = cell_index(v1, ny);
+    w->ie = cell_index(u1, nx);
+    w->je = cell_index(v1, ny);
     double du = u1 - u0, dv = v1 - v0;
-    int si = ie > i ? 1 : (ie < i ? -1 : 0), sj = je > j ? 1 : (je < j ? -1 : 0);
-    double tdu = si ? fabs(1.0 / du) : INFINITY, tdv = sj ? fabs(1.0 / dv) : INFINITY;
-    double tmu = si > 0 ? (i + 1 - u0) * tdu : (si < 0 ? (u0 - i) * tdu : INFINITY);
-    double tmv = sj > 0 ? (j + 1 - v0) * tdv : (sj < 0 ? (v0 - j) * tdv : INFINITY);
-    const int steps = abs(ie - i) + abs(je - j);
-    const long sk_i = (long)si * ny; /* cell index steps */
-    long k = (long)i * ny + j;
-    for (int s = 0; s < steps; s++) {
-        mark_free(c, (size_t)k);
-        /* Forcing the axis once the other has arrived keeps rounding from overshooting.
-         * Written as selects, not branches: along a diagonal beam the choice alternates
-         * unpredictably. */
-        const int take_i = (j == je) | ((i != ie) & (tmu < tmv));
-        i += take_i ? si : 0;
-        j += take_i ? 0 : sj;
-        k += take_i ? sk_i : sj;
-        tmu += take_i ? tdu : 0.0;
-        tmv += take_i ? 0.0 : tdv;
+    w->si = w->ie > i ? 1 : (w->ie < i ? -1 : 0);
+    w->sj = w->je > j ? 1 : (w->je < j ? -1 : 0);
+    w->tdu = w->si ? fabs(1.0 / du) : INFINITY;
+    w->tdv = w->sj ? fabs(1.0 / dv) : INFINITY;
+    w->tmu = w->si > 0 ? (i + 1 - u0) * w->tdu : (w->si < 0 ? (u0 - i) * w->tdu : INFINITY);
+    w->tmv = w->sj > 0 ? (j + 1 - v0) * w->tdv : (w->sj < 0 ? (v0 - j) * w->tdv : INFINITY);
+    w->steps = abs(w->ie - i) + abs(w->je - j);
+    w->sk_i = (long)w->si * ny; /* cell index steps */
+    w->k = (long)i * ny + j;
+    w->i = i;
+    w->j = j;
+    w->mark_last = !skip_last;
+}
+
+/* Mark the current cell free and move to the next one.  Forcing the axis once the other has
+ * arrived keeps rounding from overshooting.  Written as selects, not branches: along a
+ * diagonal beam the choice alternates unpredictably. */
+static inline void walk_step(ctx *c, walk *w) {
+    mark_free(c, (size_t)w->k);
+    const int take_i = (w->j == w->je) | ((w->i != w->ie) & (w->tmu < w->tmv));
+    w->i += take_i ? w->si : 0;
+    w->j += take_i ? 0 : w->sj;
+    w->k += take_i ? w->sk_i : w->sj;
+    w->tmu += take_i ? w->tdu : 0.0;
+    w->tmv += take_i ? 0.0 : w->tdv;
+}
+
+static void walk_finish(ctx *c, walk *w) {
+    for (; w->steps > 0; w->steps--) walk_step(c, w);
+    if (w->mark_last) mark_free(c, (size_t)w->k);
+}
+
+/* LANES walks in lockstep while all have steps left, then each to its end.  A cell changes
+ * at most once per scan whichever beam reaches it first, so the order of the free marks
+ * changes nothing; walking several beams at once lets their latency-bound steps overlap. */
+#define LANES 4
+static void walk_lanes(ctx *c, walk *w, int nw) {
+    if (nw == LANES) {
+        int n = w[0].steps;
+        for (int l = 1; l < LANES; l++)
+            if (w[l].steps < n) n = w[l].steps;
+        for (int s = 0; s < n; s++)
+            for (int l = 0; l < LANES; l++) walk_step(c, &w[l]);
+        for (int l = 0; l < LANES; l++) w[l].steps -= n;
     }
-    if (!skip_last) mark_free(c, (size_t)k);
+    for (int l = 0; l < nw; l++) walk_finish(c, &w[l]);
 }
 
 /* The beam of reading k in grid units; returns 0 to skip it, sets *hit for a return. */
@@ -126,6 +160,8 @@ long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int
     }
     double u0, v0, u1, v1;
     int hit;
+    walk w[LANES];
+    int nw = 0;
     if (ends != NULL) {
         for (int k = 0; k < scan->n; k++) {
             double *e = ends + 4 * k;
@@ -157,8 +193,13 @@ long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int
         }
         int inside = u1 >= 0.0 && u1 < U && v1 >= 0.0 && v1 < V;
         if (!clip(&u0, &v0, &u1, &v1, U, V)) continue; /* an inside end stays put */
-        traverse(&c, u0, v0, u1, v1, hit && inside);
+        walk_init(&w[nw++], p->nx, p->ny, u0, v0, u1, v1, hit && inside);
+        if (nw == LANES) {
+            walk_lanes(&c, w, nw);
+            nw = 0;
+        }
     }
+    walk_lanes(&c, w, nw);
     free(ends);
     free(kind);
     return c.updated;

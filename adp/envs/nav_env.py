@@ -191,7 +191,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         v, w = self.sim.velocity()
         lg = ep.navigator.local_goal((pose[0], pose[1]))
         goals = []
-        for g in (lg, np.array(geometry.GOAL)):
+        for g in (lg, geometry.GOAL):
             gx, gy = to_robot_frame(g, pose)
             goals += [min(1.0, math.hypot(gx, gy) / DIST_SCALE), math.atan2(gy, gx) / math.pi]
         tail = [v / V_SCALE, w / W_SCALE, *goals]

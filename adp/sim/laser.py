@@ -47,8 +47,12 @@ class Laser:
         d = self.exact(x, y, heading)
         hit = np.isfinite(d)
         ranges = np.full(N_BEAMS, RANGE_MAX)
-        noisy = d[hit] + rng.normal(0.0, NOISE_SIGMA, int(hit.sum()))
-        ranges[hit] = np.clip(noisy, RANGE_MIN, RANGE_MAX)
+        noisy = d[hit]
+        noisy += rng.normal(0.0, NOISE_SIGMA, len(noisy))
+        # np.maximum/np.minimum in place: the values of np.clip without its per-call overhead
+        np.maximum(noisy, RANGE_MIN, out=noisy)
+        np.minimum(noisy, RANGE_MAX, out=noisy)
+        ranges[hit] = noisy
         return ranges
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -143,12 +144,13 @@ class PlannerController:
         return r.v, r.w, r
 
 
-def to_robot_frame(xy: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
-    """World points (..., 2) into the frame of the robot at `pose`."""
+def to_robot_frame(xy: Sequence[float], pose: tuple[float, float, float]) -> tuple[float, float]:
+    """A world point (x, y) in the frame of the robot at `pose` (scalar arithmetic: it runs
+    a few times every cycle, where numpy's per-call overhead would dominate)."""
     x, y, yaw = pose
     c, s = math.cos(yaw), math.sin(yaw)
-    d = np.asarray(xy, dtype=np.float64) - (x, y)
-    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+    dx, dy = float(xy[0]) - x, float(xy[1]) - y
+    return (c * dx + s * dy, -s * dx + c * dy)
 
 
 def to_world_frame(xy: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
@@ -283,10 +285,9 @@ class Navigator:
         self.observe(ranges, pose, t)
         self.reach = self.settings.max_speed * float(np.sum(dts))
         lg = self.local_goal((pose[0], pose[1]))
-        g = to_robot_frame(lg, pose)
         s = Situation(
             scan=make_scan(ranges),
-            goal=(float(g[0]), float(g[1])),
+            goal=to_robot_frame(lg, pose),
             state=state,
             prev_cmd=prev_cmd,
             dts=dts,

@@ -65,6 +65,8 @@ class Simulation:
         self.physics_ns = 0
         self.laser_ns = 0
         self.physics_steps = 0
+        self._pose: tuple[float, float, float] | None = None
+        """pose() until the robot next moves (step, reset): it is read several times a cycle."""
 
     # --- world and episode -------------------------------------------------------------------
     def load_world(self, grid: np.ndarray) -> None:
@@ -104,6 +106,7 @@ class Simulation:
         p.resetBasePositionAndOrientation(
             r, [x, y, jackal.BASE_Z], p.getQuaternionFromEuler([0.0, 0.0, yaw]), physicsClientId=c
         )
+        self._pose = None
         self.drive.reset()
         self.collided = False
         self.sim_time = 0.0
@@ -121,6 +124,7 @@ class Simulation:
             raise ValueError(f"step seconds must be finite and > 0, got {seconds!r}")
         n = max(1, int(round(seconds * self.physics_hz)))
         c, r, g = self.client, self.robot, self.ground
+        self._pose = None
         t0 = time.perf_counter_ns()
         for _ in range(n):
             left, right = self.drive.update(self.dt)
@@ -138,8 +142,10 @@ class Simulation:
     def pose(self) -> tuple[float, float, float]:
         """(x, y, yaw) of the base centre in the world frame."""
         self._check_open()
-        pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
-        return (pos[0], pos[1], p.getEulerFromQuaternion(orn)[2])
+        if self._pose is None:
+            pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+            self._pose = (pos[0], pos[1], p.getEulerFromQuaternion(orn)[2])
+        return self._pose
 
     def velocity(self) -> tuple[float, float]:
         """Measured (v, w): base velocity along the heading (m/s) and yaw rate (rad/s)."""
