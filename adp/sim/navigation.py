@@ -144,7 +144,9 @@ class PlannerController:
         return r.v, r.w, r
 
 
-def to_robot_frame(xy: Sequence[float], pose: tuple[float, float, float]) -> tuple[float, float]:
+def to_robot_frame(
+    xy: Sequence[float] | np.ndarray, pose: tuple[float, float, float]
+) -> tuple[float, float]:
     """A world point (x, y) in the frame of the robot at `pose` (scalar arithmetic: it runs
     a few times every cycle, where numpy's per-call overhead would dominate)."""
     x, y, yaw = pose
