@@ -203,6 +203,13 @@ def map_update(
 
 # --- ray casting (bind_raycast.c) ---
 
+def noisy_ranges(
+    exact: Buffer, noise: Buffer, range_min: float, range_max: float, out: Buffer
+) -> None:
+    """Laser readings from exact distances ((n,) float64, inf for no return): the k-th finite
+    distance plus noise[k] clipped to [range_min, range_max], range_max for inf; ValueError
+    unless noise holds one value per finite distance."""
+
 class RayIndex:
     """Immutable index of circles (one radius) and optional segments over a uniform grid, for
     exact 2-D ray casting.  centres: (n, 2) float64; segments: (m, 4) float64 rows
@@ -224,7 +231,8 @@ class RayIndex:
     def grid_shape(self) -> tuple[int, int]: ...
     def cast(
         self, x: float, y: float, heading: float, angles: Buffer, out: Buffer, max_range: float
-    ) -> None:
+    ) -> int:
         """Write into out ((n,) float64, writable) the distance from (x, y) along each angle
         heading + angles[i] ((n,) float64) to the first shape, inf if none within max_range
-        (>= 0, inf allowed); 0 from inside a circle.  Releases the GIL; thread-safe."""
+        (>= 0, inf allowed); 0 from inside a circle; return how many rays met a shape.  Releases
+        the GIL; thread-safe."""

@@ -111,3 +111,23 @@ def test_wrong_arity_and_empty_arrays() -> None:
     with pytest.raises(TypeError):
         RayIndex()  # type: ignore[call-arg]
     ix.cast(0.5, 0.5, 0.0, np.empty(0), np.empty(0), 30.0)  # zero rays is fine
+
+
+def test_noisy_ranges_follows_the_laser_conventions() -> None:
+    from adp._core import noisy_ranges
+
+    exact = np.array([1.0, np.inf, 0.05, 29.9995, np.inf])
+    noise = np.array([0.01, 0.0, 0.001])
+    out = np.empty(5)
+    noisy_ranges(exact, noise, 0.1, 30.0, out)
+    np.testing.assert_array_equal(out, [1.01, 30.0, 0.1, 30.0, 30.0])
+    with pytest.raises(ValueError, match="noise has 2 values for 3 finite distances"):
+        noisy_ranges(exact, noise[:2], 0.1, 30.0, out)
+    with pytest.raises(ValueError, match="range limits"):
+        noisy_ranges(exact, noise, 30.0, 0.1, out)
+    with pytest.raises(ValueError, match="out"):
+        noisy_ranges(exact, noise, 0.1, 30.0, np.empty(4))
+    with pytest.raises(TypeError, match="noise"):
+        noisy_ranges(exact, noise.astype(np.float32), 0.1, 30.0, out)
+    noisy_ranges(exact, noise, 0.1, 30.0, exact)  # in place
+    np.testing.assert_array_equal(exact, out)

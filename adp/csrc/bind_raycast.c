@@ -88,7 +88,8 @@ PyDoc_STRVAR(cast_doc,
 "cast(x, y, heading, angles, out, max_range)\n--\n\n"
 "Cast rays from (x, y) at angles heading + angles[i] (radians, float64 (n,)) and write into\n"
 "out (float64 (n,), writable) the distance to the first shape boundary, or inf when nothing is\n"
-"met within max_range.  An origin inside a circle gives 0.  Releases the GIL.");
+"met within max_range.  An origin inside a circle gives 0.  Returns the number of rays that\n"
+"met a shape (finite distances).  Releases the GIL.");
 
 static PyObject *rayindex_cast(RayIndexObject *self, PyObject *args, PyObject *kwds) {
     static char *kwlist[] = {"x", "y", "heading", "angles", "out", "max_range", NULL};
@@ -113,13 +114,79 @@ static PyObject *rayindex_cast(RayIndexObject *self, PyObject *args, PyObject *k
         PyBuffer_Release(&ob);
         return NULL;
     }
+    const size_t n = (size_t)ab.shape[0];
+    size_t hits = 0;
     Py_BEGIN_ALLOW_THREADS
-    adp_rc_cast(&self->ix, x, y, heading, ab.buf, (size_t)ab.shape[0], max_range, ob.buf);
+    adp_rc_cast(&self->ix, x, y, heading, ab.buf, n, max_range, ob.buf);
+    const double *o = ob.buf;
+    for (size_t k = 0; k < n; k++) hits += isfinite(o[k]) ? 1u : 0u;
     Py_END_ALLOW_THREADS
     PyBuffer_Release(&ab);
     PyBuffer_Release(&ob);
+    return PyLong_FromSize_t(hits);
+}
+
+PyDoc_STRVAR(noisy_ranges_doc,
+"noisy_ranges(exact, noise, range_min, range_max, out)\n--\n\n"
+"The laser's readings from exact distances (float64 (n,), inf where nothing was met): the\n"
+"k-th finite distance plus noise[k], clipped to [range_min, range_max]; range_max where the\n"
+"distance is inf.  noise holds one value per finite distance (ValueError otherwise); out is\n"
+"float64 (n,), writable, and may be exact itself.");
+
+static PyObject *py_noisy_ranges(PyObject *self, PyObject *args) {
+    (void)self;
+    PyObject *e_obj, *n_obj, *o_obj;
+    double lo, hi;
+    if (!PyArg_ParseTuple(args, "OOddO:noisy_ranges", &e_obj, &n_obj, &lo, &hi, &o_obj))
+        return NULL;
+    if (!(isfinite(lo) && isfinite(hi) && lo <= hi)) {
+        PyErr_Format(PyExc_ValueError,
+                     "range limits must be finite with range_min <= range_max, got %f, %f", lo, hi);
+        return NULL;
+    }
+    Py_buffer eb, nb, ob;
+    if (adp_buf_get(e_obj, "exact", &eb, ADP_F64, 1, NULL, 0) < 0) return NULL;
+    if (adp_buf_get(n_obj, "noise", &nb, ADP_F64, 1, NULL, 0) < 0) {
+        PyBuffer_Release(&eb);
+        return NULL;
+    }
+    const Py_ssize_t shape_o[1] = {eb.shape[0]};
+    if (adp_buf_get(o_obj, "out", &ob, ADP_F64, 1, shape_o, 1) < 0) {
+        PyBuffer_Release(&nb);
+        PyBuffer_Release(&eb);
+        return NULL;
+    }
+    const double *e = eb.buf, *nz = nb.buf;
+    double *o = ob.buf;
+    const Py_ssize_t n = eb.shape[0];
+    Py_ssize_t hits = 0;
+    for (Py_ssize_t k = 0; k < n; k++) hits += isfinite(e[k]) ? 1 : 0;
+    if (hits != nb.shape[0]) {
+        PyErr_Format(PyExc_ValueError, "noise has %zd values for %zd finite distances",
+                     nb.shape[0], hits);
+    } else {
+        Py_ssize_t j = 0;
+        for (Py_ssize_t k = 0; k < n; k++) {
+            if (!isfinite(e[k])) {
+                o[k] = hi;
+                continue;
+            }
+            double v = e[k] + nz[j++];
+            v = v < lo ? lo : v; /* NaN stays NaN, as numpy's maximum and minimum keep it */
+            o[k] = v > hi ? hi : v;
+        }
+    }
+    PyBuffer_Release(&ob);
+    PyBuffer_Release(&nb);
+    PyBuffer_Release(&eb);
+    if (PyErr_Occurred()) return NULL;
     Py_RETURN_NONE;
 }
+
+static PyMethodDef raycast_functions[] = {
+    {"noisy_ranges", py_noisy_ranges, METH_VARARGS, noisy_ranges_doc},
+    {NULL, NULL, 0, NULL},
+};
 
 static PyObject *get_n_circles(RayIndexObject *self, void *c) {
     (void)c;
@@ -175,6 +242,7 @@ static PyTypeObject RayIndexType = {
 };
 
 int adp_bind_raycast(PyObject *m) {
+    if (PyModule_AddFunctions(m, raycast_functions) < 0) return -1;
     if (PyType_Ready(&RayIndexType) < 0) return -1;
     Py_INCREF(&RayIndexType);
     if (PyModule_AddObject(m, "RayIndex", (PyObject *)&RayIndexType) < 0) {

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adp._core import RayIndex
+from adp._core import RayIndex, noisy_ranges
 from adp.worlds import geometry
 
 N_BEAMS = 720
@@ -44,15 +44,10 @@ class Laser:
 
     def scan(self, x: float, y: float, heading: float, rng: np.random.Generator) -> np.ndarray:
         """A new float64 (720,) scan following the conventions of this module."""
-        d = self.exact(x, y, heading)
-        hit = np.isfinite(d)
-        ranges = np.full(N_BEAMS, RANGE_MAX)
-        noisy = d[hit]
-        noisy += rng.normal(0.0, NOISE_SIGMA, len(noisy))
-        # np.maximum/np.minimum in place: the values of np.clip without its per-call overhead
-        np.maximum(noisy, RANGE_MIN, out=noisy)
-        np.minimum(noisy, RANGE_MAX, out=noisy)
-        ranges[hit] = noisy
+        d = self._exact
+        hits = self.index.cast(x, y, heading, ANGLES, d, RANGE_MAX)
+        ranges = np.empty(N_BEAMS)
+        noisy_ranges(d, rng.normal(0.0, NOISE_SIGMA, hits), RANGE_MIN, RANGE_MAX, ranges)
         return ranges
 
 
