@@ -30,7 +30,7 @@ from adp.evaluation.score import run_score
 from adp.fileio import read_json, remove_stale_temps
 from adp.jobenv import JobContext
 from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action
-from adp.rundir import RunDir, parse_episode_name
+from adp.rundir import RunDir
 from adp.runstate import Heartbeat, write_heartbeat
 from adp.sim.navigation import to_world_frame
 from adp.transport import EpisodeWriter
@@ -72,19 +72,8 @@ def next_episode_index(rd: RunDir, actor_id: int) -> int:
     """One past the highest index this actor ever used: its files still there (temporaries
     included), quarantined ones, and the heartbeat's ``next_episode`` (which outlives the
     files the learner consumed and deleted)."""
-    best = -1
-    prefix = f"{rd.actor_transitions_dir(actor_id).name}-"
-    folders = ((rd.actor_transitions_dir(actor_id), ""), (rd.quarantine_dir, prefix))
-    for folder, owner in folders:
-        if not folder.is_dir():
-            continue
-        for f in folder.iterdir():
-            name = f.name.lstrip(".")
-            if not name.startswith(owner):
-                continue
-            n = parse_episode_name(name[len(owner) :].split(".mcap")[0] + ".mcap")
-            if n is not None:
-                best = max(best, n)
+    used = rd.episode_indices_in_use(actor_id)
+    best = used[-1] if used else -1
     hb = read_json(rd.heartbeat_path(actor_id), default=None)
     if isinstance(hb, dict) and isinstance(hb.get("next_episode"), int):
         best = max(best, hb["next_episode"] - 1)

@@ -255,6 +255,27 @@ class RunDir:
         name = f"ep-{_index(episode_index, 'episode index'):06d}{EPISODE_SUFFIX}"
         return self.actor_transitions_dir(actor_id) / name
 
+    def episode_indices_in_use(self, actor_id: int) -> list[int]:
+        """The episode indices an actor's files show, ascending: its episode files, their
+        temporaries (``.ep-<n>.mcap.*``, a write in progress or cut short) and its files in
+        quarantine (see quarantine_path).  Files the learner consumed are gone: their indices
+        live on in the actor's heartbeat."""
+        found: set[int] = set()
+        own = self.actor_transitions_dir(actor_id)
+        prefix = f"{own.name}-"
+        for folder, owner in ((own, ""), (self.quarantine_dir, prefix)):
+            if not folder.is_dir():
+                continue
+            for f in folder.iterdir():
+                name = f.name.lstrip(".")
+                if not name.startswith(owner):
+                    continue
+                stem = name[len(owner) :].split(EPISODE_SUFFIX)[0]
+                n = parse_episode_name(stem + EPISODE_SUFFIX)
+                if n is not None:
+                    found.add(n)
+        return sorted(found)
+
     def quarantine_path(self, episode: Path) -> Path:
         """Where a bad episode file goes: ``quarantine/actor-<id>-ep-<n>.mcap``."""
         return self.quarantine_dir / f"{episode.parent.name}-{episode.name}"

@@ -93,6 +93,21 @@ def test_path_helpers(tmp_path: Path) -> None:
     assert actor_name(1234) == "actor-1234" and parse_actor_name("actor-1234") == 1234
 
 
+def test_episode_indices_in_use(tmp_path: Path) -> None:
+    run = RunDir(tmp_path)
+    assert run.episode_indices_in_use(3) == []  # nothing created yet
+    run.transitions_dir.mkdir(parents=True)
+    folder = run.ensure_actor_dir(3)
+    run.episode_path(3, 4).write_bytes(b"x")
+    temp_path(run.episode_path(3, 9)).write_bytes(b"half")  # a write cut short
+    (folder / "notes.txt").write_text("not an episode")
+    run.quarantine_dir.mkdir(parents=True, exist_ok=True)
+    run.quarantine_path(run.episode_path(3, 11)).write_bytes(b"bad")
+    run.quarantine_path(run.episode_path(30, 50)).write_bytes(b"another actor's")
+    assert run.episode_indices_in_use(3) == [4, 9, 11]
+    assert run.episode_indices_in_use(30) == [50]
+
+
 @pytest.mark.parametrize("bad", [-1, 1.5, True, "3"])
 def test_bad_ids_are_refused(tmp_path: Path, bad: object) -> None:
     run = RunDir(tmp_path)
