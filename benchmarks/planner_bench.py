@@ -28,29 +28,28 @@ Python call (the core's own clock is stored too).  Run on an otherwise idle mach
 
 from __future__ import annotations
 
+from one_core import pin_one_core  # first: one thread in numpy and torch
+
+# isort: split
+
+import argparse
+import json
+import math
 import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
-# One thread everywhere, set before numpy and torch load their thread pools.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import platform  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from adp.planning import reference as ref  # noqa: E402
-from adp.planning import schedules  # noqa: E402
-from adp.planning.planners import Planner, make_planner  # noqa: E402
-from adp.planning.scan import Scan, ScanGrid  # noqa: E402
-from adp.planning.settings import (  # noqa: E402
+from adp.planning import reference as ref
+from adp.planning import schedules
+from adp.planning.planners import Planner, make_planner
+from adp.planning.scan import Scan, ScanGrid
+from adp.planning.settings import (
     DDPSettings,
     DWASettings,
     Footprint,
@@ -58,7 +57,7 @@ from adp.planning.settings import (  # noqa: E402
     MPPISettings,
     PlannerConfig,
 )
-from adp.planning.synthetic import circle_scan, random_circles  # noqa: E402
+from adp.planning.synthetic import circle_scan, random_circles
 
 REPO = Path(__file__).resolve().parents[1]
 HORIZON = 2.0
@@ -75,15 +74,6 @@ TARGET_MPPI_US = 500.0
 TARGET_VS_NUMPY = 20.0
 TARGET_VS_PEER = 10.0
 
-
-def pin_one_core(cpu: int | None) -> int | None:
-    """Pin this process to one core (the last allowed one by default); None if not possible."""
-    if not hasattr(os, "sched_setaffinity"):
-        return None
-    allowed = sorted(os.sched_getaffinity(0))
-    core = allowed[-1] if cpu is None else cpu
-    os.sched_setaffinity(0, {core})
-    return core
 
 
 def median_us(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:

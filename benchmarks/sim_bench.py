@@ -25,32 +25,32 @@ The floor is the bare ``stepSimulation`` cost per simulated second at the physic
 
 from __future__ import annotations
 
+from one_core import pin_one_core  # first: one thread in numpy and torch
+
+# isort: split
+
+import argparse
+import json
 import os
+import platform
+import statistics
+import time
+from pathlib import Path
+from typing import Any
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+import numpy as np
+import pybullet as p
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-import pybullet as p  # noqa: E402
-
-from adp.evaluation.episode import (  # noqa: E402
+from adp.evaluation.episode import (
     PolicySource,
     constant_policy,
     initial_actor_policy,
     make_env,
     run_episode,
 )
-from adp.methods import get_method  # noqa: E402
-from adp.planning.settings import PlannerConfig  # noqa: E402
-from adp.worlds.layout import official_world_dir, world_ids  # noqa: E402
+from adp.methods import get_method
+from adp.planning.settings import PlannerConfig
+from adp.worlds.layout import official_world_dir, world_ids
 
 REPO = Path(__file__).resolve().parents[1]
 METHOD = "MPPI-DDP"
@@ -68,14 +68,6 @@ PARTS = (
     "rest",
 )
 
-
-def pin_one_core(cpu: int | None) -> int | None:
-    if not hasattr(os, "sched_setaffinity"):
-        return None
-    allowed = sorted(os.sched_getaffinity(0))
-    core = allowed[-1] if cpu is None else cpu
-    os.sched_setaffinity(0, {core})
-    return core
 
 
 def spread_ids(ids: list[int], count: int) -> list[int]:
