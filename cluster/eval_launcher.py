@@ -19,11 +19,11 @@ import argparse
 import re
 from pathlib import Path
 
-from adp.config import Config, default_config
+from adp.config import Config, default_config, load_config
 from adp.errors import EvaluationError
+from adp.evaluation.episode import policy_run_config
 from adp.evaluation.runner import EvalPlan, pending
 from adp.methods import get_method
-from adp.rundir import RunDir
 from cluster.paths import check_job_path
 from cluster.render import WORLD_ID, Argv, ShellVar, adp_launcher
 from cluster.submit import Printer, submit_eval
@@ -39,13 +39,12 @@ def eval_name(out: Path) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "-", out.stem).strip("-_") or "eval"
 
 
-def eval_config(plan: EvalPlan) -> Config:
-    """The config whose ``slurm`` section sizes the tasks: the policy's run's, else defaults."""
-    if plan.policy not in (None, "ddp"):
-        folder = Path(str(plan.policy)).resolve().parent
-        if folder.name == "checkpoints" and RunDir(folder.parent).config_path.is_file():
-            return RunDir.open(folder.parent).config
-    return default_config()
+def eval_config(args: argparse.Namespace, plan: EvalPlan) -> Config:
+    """The config whose ``slurm`` section sizes the tasks: --config, else the policy's run's,
+    else the defaults."""
+    if getattr(args, "config", None) is not None:
+        return load_config(args.config)
+    return policy_run_config(plan.policy) or default_config()
 
 
 def task_command(args: argparse.Namespace, plan: EvalPlan, out: Path, launcher: list[str]) -> Argv:
@@ -60,6 +59,8 @@ def task_command(args: argparse.Namespace, plan: EvalPlan, out: Path, launcher: 
     cmd += ["--runs", str(plan.runs), "--seed", str(plan.base_seed), "--workers", "1"]
     if plan.policy is not None:
         cmd += ["--policy", str(plan.policy)]
+    if getattr(args, "config", None) is not None:
+        cmd += ["--config", str(Path(args.config).resolve())]
     cmd += ["--out", str(out)]
     return cmd
 
@@ -77,7 +78,7 @@ def launch(args: argparse.Namespace, plan: EvalPlan, *, echo: Printer = print) -
     if not worlds:
         echo(f"all {done} runs of this evaluation are already in {out}; nothing to submit")
         return 0
-    cfg = eval_config(plan)
+    cfg = eval_config(args, plan)
     out.parent.mkdir(parents=True, exist_ok=True)
     folder = eval_folder(out)
     name = eval_name(out)

@@ -73,3 +73,51 @@ def test_eval_errors_are_clean(generated_worlds, tmp_path, capsys) -> None:
     assert main(["eval", "--method", "DWA", "--worlds", str(tmp_path / "none"), "--out", out]) == 2
     assert "not a world directory" in capsys.readouterr().err
     assert not Path(out).exists()
+
+
+def test_eval_takes_the_policy_interface_from_its_run_or_from_config(
+    generated_worlds, tmp_path, monkeypatch, capsys
+) -> None:
+    # A policy trained with other action ranges and decision period is evaluated with them
+    # (its actions would otherwise select other schedules), under the BARN rules (timeout).
+    import numpy as np
+
+    from adp.checkpoints import publish_policy
+    from adp.config import config_hash, parse_config
+    from adp.evaluation import runner
+    from adp.evaluation.episode import make_env
+    from adp.methods import get_method
+    from adp.policy import ActorSpec, build_actor
+    from adp.rundir import RunDir
+
+    text = "actions:\n  schedule:\n    T: [1.0, 3.0]\nenv:\n  decision_period: 0.5\n  timeout: 30\n"
+    cfg = parse_config(text)
+    rd = RunDir.create(tmp_path / "run", cfg)
+    actor = build_actor(ActorSpec(obs_dim=730, action_dim=4), seed=0)
+    publish_policy(
+        rd.checkpoints_dir, actor, version=1, updates=0, transitions_seen=0,
+        config_hash=config_hash(cfg),
+    )  # fmt: skip
+    plans: list[runner.EvalPlan] = []
+    monkeypatch.setattr(runner, "run_eval", lambda plan, out, workers: plans.append(plan) or [])
+    base = ["eval", "--method", "DWA-ADP", "--worlds", str(generated_worlds), "--ids", "0",
+            "--runs", "1", "--out", str(tmp_path / "r.jsonl")]  # fmt: skip
+    assert main([*base, "--policy", str(rd.path)]) == 0
+    assert "policy's run" in capsys.readouterr().err
+    plan = plans[-1]
+    assert plan.actions == cfg.actions
+    assert plan.env is not None and plan.env.decision_period == 0.5 and plan.env.timeout == 100.0
+    env = make_env(get_method("DWA-ADP"), generated_worlds, 2.0, plan.env, plan.actions)
+    try:
+        assert env.mapping.schedule(np.array([1.0, 0.0, 0.0, 0.0])).params[0] == pytest.approx(3.0)
+    finally:
+        env.close()
+    # --config wins over the run's; the defaults without either
+    other = tmp_path / "other.yaml"
+    other.write_text("actions:\n  schedule:\n    T: [1.5, 2.5]\n")
+    assert main([*base, "--policy", str(rd.path), "--config", str(other)]) == 0
+    assert plans[-1].actions is not None and plans[-1].actions.schedule.T == (1.5, 2.5)
+    assert main([*base, "--policy", "ddp"]) == 0
+    assert plans[-1].actions is None and plans[-1].env is None
+    assert main([*base, "--policy", "ddp", "--config", str(tmp_path / "missing.yaml")]) == 2
+    assert "missing.yaml" in capsys.readouterr().err

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from adp import __version__
-from adp.config.schema import EnvConfig
+from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.envs.actions import ActionMapping
 from adp.envs.nav_env import ADPNavEnv
 from adp.errors import CheckpointError, EvaluationError
@@ -98,18 +98,36 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
 
 
 def make_env(
-    method: Method, worlds: str | Path, max_speed: float, env_config: EnvConfig | None = None
+    method: Method,
+    worlds: str | Path,
+    max_speed: float,
+    env_config: EnvConfig | None = None,
+    actions: ActionsConfig | None = None,
 ) -> ADPNavEnv:
-    """The environment a method runs in."""
+    """The environment a method runs in (``actions``: the action ranges, default if None)."""
     cfg = env_config or EnvConfig()
     return ADPNavEnv(
         method.planner,
         method.action_mode,
         config=cfg,
+        actions=actions,
         worlds=worlds,
         max_speed=max_speed,
         system=method.system,
     )
+
+
+def policy_run_config(policy: str | None) -> Config | None:
+    """The configuration of the run a checkpoint belongs to (``<run>/checkpoints/*.pt`` with
+    ``<run>/config.yaml``), else None (no policy, the built-in one, or a loose file)."""
+    if policy is None or policy == BUILTIN_DDP_POLICY:
+        return None
+    from adp.rundir import RunDir
+
+    folder = Path(resolve_policy_path(policy)).resolve().parent
+    if folder.name == "checkpoints" and RunDir(folder.parent).config_path.is_file():
+        return RunDir.open(folder.parent).config
+    return None
 
 
 @dataclass

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from adp.config.schema import ActionsConfig, EnvConfig
 from adp.errors import EvaluationError as EvalError
 from adp.errors import WorldError
 from adp.evaluation.cli import _float_list, parse_ids
@@ -47,6 +48,24 @@ def _worlds(args: argparse.Namespace) -> tuple[Path, str, list[int]]:
     return directory, name, ids
 
 
+def _environment(args: argparse.Namespace) -> tuple[EnvConfig | None, ActionsConfig | None]:
+    """The evaluation environment: from --config, else from the policy's run directory, else
+    the defaults (adp.evaluation.runner.evaluation_environment says which settings count)."""
+    from adp.config import load_config
+    from adp.evaluation.episode import policy_run_config
+    from adp.evaluation.runner import evaluation_environment
+
+    if args.config is not None:
+        return evaluation_environment(load_config(args.config))
+    cfg = policy_run_config(args.policy)
+    if cfg is not None:
+        print(
+            f"environment: action ranges and decision timing of the policy's run ({cfg.run.name})",
+            file=sys.stderr,
+        )
+    return evaluation_environment(cfg)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from adp.evaluation.episode import make_env, policy_source, run_episode
     from adp.evaluation.runner import eval_env_config
@@ -57,7 +76,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise EvalError(str(exc)) from None
     directory, name, _ = _worlds(argparse.Namespace(worlds=args.worlds, split=None, ids=[args.id]))
-    env = make_env(method, directory, args.max_speed, eval_env_config(None))
+    env_cfg, actions = _environment(args)
+    env = make_env(method, directory, args.max_speed, eval_env_config(env_cfg), actions)
     try:
         source = policy_source(method, env, args.policy)
         res = run_episode(
@@ -106,6 +126,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from adp.evaluation.episode import resolve_policy_path
 
         args.policy = resolve_policy_path(args.policy)
+    env_cfg, actions = _environment(args)
     plan = EvalPlan(
         method=args.method,
         world_dir=directory,
@@ -115,6 +136,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         runs=args.runs,
         base_seed=args.seed,
         policy=args.policy,
+        env=env_cfg,
+        actions=actions,
     )
     if args.slurm:
         return _submit_slurm(args, plan)
@@ -148,6 +171,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         "checkpoint), or 'ddp' (the untrained actor that outputs the DDP schedule)",
     )
     p.add_argument("--seed", type=int, default=0, help="run seed (eval: seed of the first run)")
+    p.add_argument(
+        "--config",
+        default=None,
+        help="training config (YAML) whose action ranges and decision timing the policy "
+        "expects (default: the config of the --policy's run directory, else the defaults)",
+    )
 
 
 def register_run(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

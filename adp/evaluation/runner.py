@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, TextIO
 
-from adp.config.schema import EnvConfig
+from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
@@ -43,6 +43,8 @@ class EvalPlan:
     base_seed: int = 0
     policy: str | None = None
     env: EnvConfig | None = None
+    actions: ActionsConfig | None = None
+    """The action ranges the policy was trained with (default ranges when None)."""
 
     def tasks(self) -> list[tuple[int, float, int]]:
         """(world id, max speed, seed) of every run, world-major."""
@@ -52,6 +54,22 @@ class EvalPlan:
             for w in self.world_ids
             for r in range(self.runs)
         ]
+
+
+EVAL_INTERFACE_FIELDS = ("decision_period", "planner_rate", "laser_clip")
+"""The ``env`` settings a policy was trained to: when it acts and what it sees."""
+
+
+def evaluation_environment(cfg: Config | None) -> tuple[EnvConfig | None, ActionsConfig | None]:
+    """The environment to evaluate a policy trained under `cfg` in: the BARN rules of the
+    default environment (physics, timeout, start perturbation), with the policy's own
+    interface from `cfg` -- its ``actions`` ranges (how an action maps to a schedule) and the
+    ``env`` fields of EVAL_INTERFACE_FIELDS.  The method sets the planner and action mode,
+    ``--max-speed`` the speed.  (None, None) without a config: the defaults."""
+    if cfg is None:
+        return None, None
+    env = replace(EnvConfig(), **{f: getattr(cfg.env, f) for f in EVAL_INTERFACE_FIELDS})
+    return env, cfg.actions
 
 
 def eval_env_config(cfg: EnvConfig | None) -> EnvConfig:
@@ -84,7 +102,7 @@ def _run_task(task: tuple[int, float, int]) -> RunRecord:
     envs: dict[float, Any] = _worker["envs"]
     method = get_method(plan.method)
     if speed not in envs:
-        env = make_env(method, plan.world_dir, speed, eval_env_config(plan.env))
+        env = make_env(method, plan.world_dir, speed, eval_env_config(plan.env), plan.actions)
         envs[speed] = (env, policy_source(method, env, plan.policy))
     env, source = envs[speed]
     res = run_episode(
