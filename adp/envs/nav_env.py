@@ -47,6 +47,8 @@ V_SCALE, W_SCALE = 2.0, 4.0
 DIST_SCALE = 10.0
 HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
 """Footprint half extents (m) for the obstacle term's clearance."""
+_COS, _SIN = np.cos(laser.ANGLES), np.sin(laser.ANGLES)
+"""Beam directions in the robot frame, for the obstacle term."""
 
 
 class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -204,10 +206,9 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         hit = ranges < laser.RANGE_MAX
         if not np.any(hit):
             return math.inf
-        ang = laser.ANGLES[hit]
         r = ranges[hit]
-        px = jackal.LASER_OFFSET_X + r * np.cos(ang)
-        py = r * np.sin(ang)
+        px = jackal.LASER_OFFSET_X + r * _COS[hit]
+        py = r * _SIN[hit]
         dx = np.maximum(np.abs(px) - HALF_LENGTH, 0.0)
         dy = np.maximum(np.abs(py) - HALF_WIDTH, 0.0)
         d = np.hypot(dx, dy)
