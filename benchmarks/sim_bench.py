@@ -11,8 +11,7 @@ reports the real-time factor (simulated seconds per wall second) with the wall t
   own counters) and the Python around it;
 - mapping: occupancy-map updates; A*: global replans (``Navigator`` counters);
 - policy: 0 for a fixed schedule; the cost an ADP policy would add is measured on the same
-  observations (the initial actor's forward pass, once per decision, timed after each
-  episode so that its weights do not crowd the loop's caches) and reported apart;
+  observations (the initial actor's forward pass, once per decision) and reported apart;
 - rest: everything else (observation building, rules, Python glue).
 
 Wall time counts waiting for the core when the machine is busy; the real-time factor on
@@ -121,22 +120,23 @@ def run(worlds_dir: Path, ids: list[int], seed: int) -> dict[str, Any]:
         const = constant_policy(env.mapping.initial_action())
         obs_dim = int(np.prod(env.observation_space.shape or (0,)))
         actor = initial_actor_policy(env.mapping, obs_dim)
-        observations: list[np.ndarray] = []
+        policy_ns: list[int] = []
 
         def fn(obs: np.ndarray) -> np.ndarray:
-            # keep the observation for timing an ADP decision on it afterwards (timing the
-            # actor here would leave its weights in the caches the loop uses)
-            observations.append(obs.copy())
+            # time an ADP-style decision on this observation, act with the constant schedule
+            t0 = time.perf_counter_ns()
+            actor(obs)
+            policy_ns.append(time.perf_counter_ns() - t0)
             return const(obs)
 
         source = PolicySource(fn)
-        policy_ns: list[int] = []
         counters = PlanCounters(env.controller.planner)
         nav = env.episode.navigator
         episodes = []
         for wid in ids:
             t0s = env.sim.timers()
-            g0, c0, n0 = counters.grid_ns, counters.core_ns, len(observations)
+            g0, c0, n0 = counters.grid_ns, counters.core_ns, len(policy_ns)
+            p0 = sum(policy_ns)
             wall0 = time.perf_counter_ns()
             cpu0 = time.process_time_ns()
             res = run_episode(
@@ -146,11 +146,7 @@ def run(worlds_dir: Path, ids: list[int], seed: int) -> dict[str, Any]:
             cpu = time.process_time_ns() - cpu0
             t1s = env.sim.timers()
             ep = env.episode
-            for obs in observations[n0:]:  # the actor on this episode's observations
-                t0 = time.perf_counter_ns()
-                actor(obs)
-                policy_ns.append(time.perf_counter_ns() - t0)
-            pol = sum(policy_ns[n0:])
+            pol = sum(policy_ns) - p0
             parts = {
                 "physics": t1s["physics_ns"] - t0s["physics_ns"],
                 "laser": t1s["laser_ns"] - t0s["laser_ns"],
@@ -164,18 +160,18 @@ def run(worlds_dir: Path, ids: list[int], seed: int) -> dict[str, Any]:
                 parts[k] for k in ("grid_build", "plan_core", "mapping", "astar")
             )
             parts["policy"] = 0  # a fixed schedule; the actor's measured cost is `adp_policy`
-            parts["rest"] = wall - sum(parts.values())
+            parts["rest"] = wall - pol - sum(parts.values())
             sim_s = env.sim.sim_time
             episodes.append(
                 {
                     "world_id": wid,
                     "outcome": res.outcome,
                     "sim_s": sim_s,
-                    "wall_s": wall / 1e9,
-                    "cpu_s": cpu / 1e9,
+                    "wall_s": (wall - pol) / 1e9,
+                    "cpu_s": (cpu - pol) / 1e9,
                     "cycles": ep.cycles,
-                    "decisions": len(observations) - n0,
-                    "rtf": sim_s / (wall / 1e9),
+                    "decisions": len(policy_ns) - n0,
+                    "rtf": sim_s / ((wall - pol) / 1e9),
                     "ms": {k: v / 1e6 for k, v in parts.items()},
                     "adp_policy_ms": pol / 1e6,
                 }
