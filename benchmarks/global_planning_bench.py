@@ -8,6 +8,9 @@ is cast in numpy against the world's obstacle and wall cylinders, and then
   beams clipped at 3 m;
 - ``replan``: the map is inflated by 0.3 m and A* runs from the robot to the goal
   (OccupancyMap.plan), what the navigation loop does when it replans;
+- ``local_goal``: the navigation stack's line-of-sight local goal on that path and map
+  (``Navigator.local_goal``, C core, lookahead 3 m as at 1.5 m/s over a 2 s horizon), side by
+  side with its numpy twin ``adp.planning.reference.sight_goal`` (they must agree exactly);
 - ``astar_barn``: the generator's planning of the world's 30x30 grid (square dilation 2, A*).
 
 Figures are medians over all poses (or repeats), in milliseconds.  The world is world 0 of
@@ -27,7 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from adp.methods import make_controller
 from adp.planning.global_planner import MapSettings, OccupancyMap
+from adp.planning.reference import sight_goal
+from adp.sim.navigation import SIGHT_TOLERANCE, Navigator, NavSettings
 from adp.worlds import geometry
 from adp.worlds.generator import plan_path
 from adp.worlds.layout import default_world_dir, load_world
@@ -81,7 +87,10 @@ def main() -> None:
         [[geometry.START[:2]], geometry.path_cells_to_xy(world_path(w)), [geometry.GOAL]]
     )
     m = OccupancyMap(MapSettings(max_range=3.0))
-    map_t, plan_t, failed = [], [], 0
+    nav = Navigator(make_controller("dwa", system=False), NavSettings())
+    nav.map, nav.reach = m, 3.0
+    st = nav.settings
+    map_t, plan_t, goal_t, goal_ref_t, failed = [], [], [], [], 0
     for pose in poses_along(pts, 0.05):
         ranges = cast(centres, pose)
         t0 = time.perf_counter()
@@ -92,6 +101,19 @@ def main() -> None:
         map_t.append(t1 - t0)
         plan_t.append(t2 - t1)
         failed += path is None
+        if path is not None and len(path) >= 2:
+            nav.path = path
+            t0 = time.perf_counter()
+            got = nav.local_goal(pose[:2])
+            t1 = time.perf_counter()
+            want = sight_goal(
+                path, pose[:2], 3.0, st.sight_step, st.sight_clearance, SIGHT_TOLERANCE, m
+            )
+            t2 = time.perf_counter()
+            if not np.array_equal(got, want):
+                raise SystemExit(f"local goal differs from its numpy twin at {pose}: {got} {want}")
+            goal_t.append(t1 - t0)
+            goal_ref_t.append(t2 - t1)
     cells = world_path(w)
     barn_t = []
     for _ in range(200):
@@ -107,6 +129,10 @@ def main() -> None:
         "replan_ms": 1e3 * statistics.median(plan_t),
         "replan_max_ms": 1e3 * max(plan_t),
         "replans_without_path": failed,
+        "local_goal_ms": 1e3 * statistics.median(goal_t),
+        "local_goal_max_ms": 1e3 * max(goal_t),
+        "local_goal_numpy_ms": 1e3 * statistics.median(goal_ref_t),
+        "local_goal_speedup": statistics.median(goal_ref_t) / statistics.median(goal_t),
         "astar_barn_ms": 1e3 * statistics.median(barn_t),
         "map_shape": list(m.settings.shape),
         "beams": N_BEAMS,
@@ -114,9 +140,13 @@ def main() -> None:
         "machine": platform.platform(),
     }
     print(f"{'case':<12} {'median ms':>10} {'max ms':>8}")
-    for key in ("map_update", "replan"):
+    for key in ("map_update", "replan", "local_goal"):
         print(f"{key:<12} {result_doc[key + '_ms']:>10.3f} {result_doc[key + '_max_ms']:>8.3f}")
     print(f"{'astar_barn':<12} {result_doc['astar_barn_ms']:>10.3f}")
+    print(
+        f"local goal: C core {result_doc['local_goal_ms']:.3f} ms, numpy twin "
+        f"{result_doc['local_goal_numpy_ms']:.3f} ms ({result_doc['local_goal_speedup']:.1f}x)"
+    )
     print(f"{len(map_t)} poses on world {args.world} of {d}; {failed} replans found no path")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result_doc, indent=2) + "\n")

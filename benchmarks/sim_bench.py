@@ -20,7 +20,7 @@ process CPU time is printed next to it (and the load averages are stored).
 The floor is the bare ``stepSimulation`` cost per simulated second at the physics rate (and at
 100 Hz for comparison), measured in the same process on one of the worlds.
 
-    python benchmarks/sim_bench.py [--quick] [--json PATH] [--cpu N]
+    python benchmarks/sim_bench.py [--quick] [--json PATH] [--cpu N] [--physics-hz HZ]
 """
 
 from __future__ import annotations
@@ -35,12 +35,14 @@ import os
 import platform
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pybullet as p
 
+from adp.config.schema import EnvConfig
 from adp.evaluation.episode import (
     PolicySource,
     constant_policy,
@@ -113,9 +115,12 @@ def floor_ms_per_sim_s(env: Any, hz: float, steps: int) -> float:
     return wall / (steps / hz)
 
 
-def run(worlds_dir: Path, ids: list[int], seed: int) -> dict[str, Any]:
+def run(
+    worlds_dir: Path, ids: list[int], seed: int, physics_hz: float | None = None
+) -> dict[str, Any]:
     method = get_method(METHOD)
-    env = make_env(method, worlds_dir, SPEED)
+    env_cfg = EnvConfig() if physics_hz is None else replace(EnvConfig(), physics_rate=physics_hz)
+    env = make_env(method, worlds_dir, SPEED, env_cfg)
     try:
         const = constant_policy(env.mapping.initial_action())
         obs_dim = int(np.prod(env.observation_space.shape or (0,)))
@@ -230,6 +235,12 @@ def main(argv: list[str] | None = None) -> int:
         "--cpu", type=int, default=None, help="core to pin to (default: the last allowed one)"
     )
     ap.add_argument("--seed", type=int, default=0, help="episode seed")
+    ap.add_argument(
+        "--physics-hz",
+        type=float,
+        default=None,
+        help="physics rate to measure instead of the environment's default (env.physics_rate)",
+    )
     args = ap.parse_args(argv)
     wdir = official_world_dir()
     if wdir is None:
@@ -239,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     core = pin_one_core(args.cpu)
     ids = spread_ids(world_ids(wdir), 5 if args.quick else 20)
     load0 = os.getloadavg()
-    r = run(wdir, ids, args.seed)
+    r = run(wdir, ids, args.seed, args.physics_hz)
     load1 = os.getloadavg()
     s = summarise(r)
     hz = r["physics_hz"]
