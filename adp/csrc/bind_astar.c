@@ -138,6 +138,22 @@ static PyObject *py_nearest_free(PyObject *self, PyObject *args) {
     return Py_BuildValue("(ii)", orow, ocol);
 }
 
+/* A float64 (n, 2) polyline of finite points, 1 <= n <= 2^30, as `path`. */
+static int get_path(PyObject *obj, Py_buffer *view) {
+    static const Py_ssize_t pshape[2] = {-1, 2};
+    if (adp_buf_get(obj, "path", view, ADP_F64, 2, pshape, 0) < 0) return -1;
+    if (view->shape[0] < 1 || view->shape[0] > (Py_ssize_t)1 << 30) {
+        PyErr_SetString(PyExc_ValueError, "path must hold at least one point");
+        PyBuffer_Release(view);
+        return -1;
+    }
+    if (adp_check_finite(view->buf, view->shape[0] * 2, "path") < 0) {
+        PyBuffer_Release(view);
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *py_path_lookahead(PyObject *self, PyObject *args) {
     (void)self;
     PyObject *pts_o, *out_o;
@@ -154,17 +170,8 @@ static PyObject *py_path_lookahead(PyObject *self, PyObject *args) {
         return NULL;
     }
     Py_buffer p, o;
-    static const Py_ssize_t pshape[2] = {-1, 2}, oshape[1] = {2};
-    if (adp_buf_get(pts_o, "path", &p, ADP_F64, 2, pshape, 0) < 0) return NULL;
-    if (p.shape[0] < 1 || p.shape[0] > (Py_ssize_t)1 << 30) {
-        PyErr_SetString(PyExc_ValueError, "path must hold at least one point");
-        PyBuffer_Release(&p);
-        return NULL;
-    }
-    if (adp_check_finite(p.buf, p.shape[0] * 2, "path") < 0) {
-        PyBuffer_Release(&p);
-        return NULL;
-    }
+    static const Py_ssize_t oshape[1] = {2};
+    if (get_path(pts_o, &p) < 0) return NULL;
     if (adp_buf_get(out_o, "out", &o, ADP_F64, 1, oshape, 1) < 0) {
         PyBuffer_Release(&p);
         return NULL;
@@ -216,17 +223,8 @@ static PyObject *py_sight_goal(PyObject *self, PyObject *args) {
         return NULL;
     }
     Py_buffer p, L, o;
-    static const Py_ssize_t pshape[2] = {-1, 2}, oshape[1] = {2};
-    if (adp_buf_get(pts_o, "path", &p, ADP_F64, 2, pshape, 0) < 0) return NULL;
-    if (p.shape[0] < 1 || p.shape[0] > (Py_ssize_t)1 << 30) {
-        PyErr_SetString(PyExc_ValueError, "path must hold at least one point");
-        PyBuffer_Release(&p);
-        return NULL;
-    }
-    if (adp_check_finite(p.buf, p.shape[0] * 2, "path") < 0) {
-        PyBuffer_Release(&p);
-        return NULL;
-    }
+    static const Py_ssize_t oshape[1] = {2};
+    if (get_path(pts_o, &p) < 0) return NULL;
     if (adp_buf_get(l_o, "logodds", &L, ADP_F32, 2, NULL, 0) < 0) {
         PyBuffer_Release(&p);
         return NULL;
