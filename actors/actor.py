@@ -5,7 +5,7 @@ checkpoint, the initial policy: the DDP schedule), run at most ``episodes_per_po
 with Gaussian exploration noise on the actor's own worlds, write each as one MCAP file (temp
 name, renamed when complete), then wait with backoff until a newer version appears.
 
-SIGTERM or SIGUSR1 (SLURM preemption, time limit) stop it at once: the episode in flight is
+SIGTERM, SIGUSR1 or SIGUSR2 (SLURM preemption, time limit) stop it at once: the episode in flight is
 discarded (its temp file removed), the heartbeat says ``stopped``, exit 0.  A restarted actor
 continues its episode numbering from its files and heartbeat, never overwriting anything.
 """
@@ -28,7 +28,7 @@ from adp.config.schema import Config
 from adp.envs.nav_env import ADPNavEnv
 from adp.evaluation.score import run_score
 from adp.fileio import read_json, remove_stale_temps
-from adp.jobenv import JobContext
+from adp.jobenv import STOP_SIGNALS, JobContext
 from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action
 from adp.rundir import RunDir
 from adp.runstate import Heartbeat, write_heartbeat
@@ -263,7 +263,7 @@ class Actor:
             self.stopping = True
             raise Stop(signal.Signals(signum).name)
 
-        for s in (signal.SIGTERM, signal.SIGUSR1):
+        for s in STOP_SIGNALS:
             signal.signal(s, handler)
 
 

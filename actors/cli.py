@@ -4,17 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 
-
-def catch_stop_signals() -> list[int]:
-    """Note SIGTERM / SIGUSR1 from now on, before the seconds of heavy imports: SLURM may send
-    its time-limit signal early, and the default action would kill the process.  The actor
-    stops at once if the returned list is not empty once its own handlers are installed."""
-    caught: list[int] = []
-    for sig in (signal.SIGTERM, signal.SIGUSR1):
-        signal.signal(sig, lambda signum, _frame: caught.append(signum))
-    return caught
+from adp.jobenv import catch_stop_signals
 
 
 def cmd_actor(args: argparse.Namespace) -> int:
@@ -36,7 +27,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="run one actor: episodes with the latest policy into transition files",
         description="Runs episodes with the newest published policy (at most "
         "actors.episodes_per_policy per version, with exploration noise), writes each as an "
-        "MCAP file under the run directory, then waits for a newer policy. SIGTERM/SIGUSR1 stop "
+        "MCAP file under the run directory, then waits for a newer policy. SIGTERM/SIGUSR1/SIGUSR2 stop "
         "it at once without leaving a partial file.",
     )
     p.add_argument("--run-dir", required=True, help="the run directory (made by adp local/submit)")

@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable, Mapping
+import signal
+import threading
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 
@@ -82,3 +85,34 @@ SLURM_VARIABLES: dict[str, tuple[str, Callable[[str, str], int] | None]] = {
     "SLURM_JOB_PARTITION": ("partition", None),
 }
 """SLURM variable -> (JobContext field, parser or None for a string), in priority order."""
+
+
+STOP_SIGNALS: tuple[signal.Signals, ...] = (signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
+"""The signals that ask a job's process to stop cleanly: SIGTERM (cancel, preemption) and the
+time-limit signals ``slurm.signal`` may name (the job script passes them on)."""
+
+
+def catch_stop_signals() -> list[int]:
+    """Note STOP_SIGNALS from now on, before the seconds of heavy imports: SLURM may send its
+    time-limit signal early, and the default action would kill the process.  The process
+    stops at once if the returned list is not empty once its own handlers are installed."""
+    caught: list[int] = []
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, lambda signum, _frame: caught.append(signum))
+    return caught
+
+
+@contextmanager
+def stop_signals_noted() -> Iterator[list[int]]:
+    """catch_stop_signals for the duration of a block, the previous handlers restored after it
+    (for commands that also run inside other programs, such as the tests).  Outside the main
+    thread, where handlers cannot be set, it notes nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield []
+        return
+    old = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    try:
+        yield catch_stop_signals()
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import signal
+
+from adp.jobenv import catch_stop_signals
 
 
 def cmd_learner(args: argparse.Namespace) -> int:
-    # Note SIGTERM / SIGUSR1 before the seconds of heavy imports (SLURM may send its time-limit
-    # signal early; the default action would kill the process without saving anything).
-    early: list[int] = []
-    for sig in (signal.SIGTERM, signal.SIGUSR1):
-        signal.signal(sig, lambda signum, _frame: early.append(signum))
+    # Before the seconds of heavy imports (SLURM may send its time-limit signal early; the
+    # default action would kill the process without saving anything).
+    early = catch_stop_signals()
     from learner.service import main
 
     return main(args.run_dir, early)
@@ -24,7 +23,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         description="Ingests every complete transition file of the run exactly once (n-step "
         "returns into the torchrl replay buffer), runs TD3 updates, publishes "
         "checkpoints/policy-<v>.pt and latest.json, and persists its state so that a restart "
-        "goes on with nothing lost. SIGTERM/SIGUSR1 save, publish and exit 0.",
+        "goes on with nothing lost. SIGTERM/SIGUSR1/SIGUSR2 save, publish and exit 0.",
     )
     p.add_argument("--run-dir", required=True, help="the run directory (made by adp local/submit)")
     p.set_defaults(func=cmd_learner)

@@ -6,7 +6,7 @@ to ``transitions/quarantine/``), runs TD3 updates while the updates-per-transiti
 allows, publishes a checkpoint every ``checkpoint_every`` updates, and persists its state
 (``learner.state``).  When the budget runs out before ``checkpoint_every`` (few actors), it
 publishes what it has, since the actors are waiting for a newer version; during the warm-up
-it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 (SLURM preemption or time limit): save, publish,
+it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 / SIGUSR2 (SLURM preemption or time limit): save, publish,
 exit 0.  A restarted learner resumes from its state with no transition lost or counted twice.
 """
 
@@ -32,6 +32,7 @@ from adp.checkpoints import latest_version, publish_policy, record_score
 from adp.config import config_hash
 from adp.envs.actions import ActionMapping
 from adp.errors import TransportError
+from adp.jobenv import STOP_SIGNALS
 from adp.policy import ActorSpec
 from adp.rundir import RunDir
 from adp.runstate import (
@@ -309,7 +310,7 @@ class LearnerService:
         def handler(signum: int, frame: FrameType | None) -> None:
             self.stopping = True  # finish the current update batch, then save and exit
 
-        for s in (signal.SIGTERM, signal.SIGUSR1):
+        for s in STOP_SIGNALS:
             signal.signal(s, handler)
 
 

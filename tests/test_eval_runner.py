@@ -99,7 +99,7 @@ def test_eval_takes_the_policy_interface_from_its_run_or_from_config(
         config_hash=config_hash(cfg),
     )  # fmt: skip
     plans: list[runner.EvalPlan] = []
-    monkeypatch.setattr(runner, "run_eval", lambda plan, out, workers: plans.append(plan) or [])
+    monkeypatch.setattr(runner, "run_eval", lambda plan, out, **kw: plans.append(plan) or [])
     base = ["eval", "--method", "DWA-ADP", "--worlds", str(generated_worlds), "--ids", "0",
             "--runs", "1", "--out", str(tmp_path / "r.jsonl")]  # fmt: skip
     assert main([*base, "--policy", str(rd.path)]) == 0

@@ -93,3 +93,48 @@ def test_learner_stopped_by_file_takes_in_the_actors_last_episodes(
     st = IngestState.load(rd.learner_state_dir)
     assert st is not None and st.episodes == beat["episodes_written"] >= 1
     assert rd.ready_episodes() == []
+
+
+@pytest.mark.slow
+def test_eval_stops_after_the_runs_in_flight_and_resumes(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    # SLURM's time-limit signal (passed on by the job script) reaches `adp eval`: it starts no
+    # new run, records those in flight, exits 0 (so the job requeues), and the rerun goes on.
+    out = tmp_path / "r.jsonl"
+    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
+            "--max-speed", "2.0", "--runs", "4", "--workers", "2", "--out", str(out)]  # fmt: skip
+    p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or not out.read_text().strip()):
+        time.sleep(0.2)
+    assert out.exists(), "no run recorded within 2 minutes"
+    p.send_signal(signal.SIGUSR1)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err
+    assert "stopped by SIGUSR1" in err
+    lines = out.read_text().splitlines()
+    records = [json.loads(line) for line in lines]  # every line complete
+    assert 1 <= len(records) < 24
+    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    keys = [(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())]
+    assert len(keys) == 24 and len(set(keys)) == 24
+
+
+def test_eval_with_a_stop_already_requested_starts_nothing(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    import io
+
+    from adp.evaluation.runner import EvalPlan, StopRequest, run_eval
+
+    plan = EvalPlan(
+        method="DWA", world_dir=generated_worlds, world_dir_name="gen", world_ids=(0, 1),
+        max_speeds=(2.0,), runs=1,
+    )  # fmt: skip
+    err = io.StringIO()
+    before = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGUSR1)}
+    assert run_eval(plan, tmp_path / "r.jsonl", stop=StopRequest("SIGUSR1"), stream=err) == []
+    assert "stopped by SIGUSR1" in err.getvalue() and "2 runs left" in err.getvalue()
+    assert {s: signal.getsignal(s) for s in before} == before  # handlers restored

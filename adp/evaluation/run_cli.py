@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from adp.config.schema import ActionsConfig, EnvConfig
 from adp.errors import EvaluationError as EvalError
 from adp.errors import WorldError
 from adp.evaluation.cli import _float_list, parse_ids
+from adp.jobenv import stop_signals_noted
 
 
 def _worlds(args: argparse.Namespace) -> tuple[Path, str, list[int]]:
@@ -112,7 +114,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from adp.evaluation.runner import EvalPlan, run_eval
+    # From the start, before the heavy imports: SLURM's time-limit signal may come early.
+    with stop_signals_noted() as early:
+        return _eval(args, early)
+
+
+def _eval(args: argparse.Namespace, early: list[int]) -> int:
+    from adp.evaluation.runner import EvalPlan, StopRequest, run_eval
     from adp.methods import get_method
 
     try:
@@ -143,7 +151,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return _submit_slurm(args, plan)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    new = run_eval(plan, out, workers=args.workers)
+    stop = StopRequest(signal.Signals(early[0]).name if early else None)
+    new = run_eval(plan, out, workers=args.workers, stop=stop)
     ok = sum(r.success for r in new)
     print(f"{len(new)} new runs written to {out} ({ok} successes)", file=sys.stderr)
     return 0
@@ -201,7 +210,9 @@ def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
         "eval",
         help="evaluate a method over worlds, speeds and seeds into a JSONL results file",
         description="Run --runs runs per world and max speed in --workers processes, appending "
-        "one JSON line per run to --out; rerunning with the same --out skips recorded runs.",
+        "one JSON line per run to --out; rerunning with the same --out skips recorded runs. "
+        "SIGTERM/SIGUSR1/SIGUSR2 (a SLURM time limit) start no new run, record those in "
+        "flight and exit 0.",
     )
     _add_common(p)
     where = p.add_mutually_exclusive_group()

@@ -14,9 +14,13 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
+import queue
+import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, TextIO
@@ -26,6 +30,7 @@ from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
+from adp.jobenv import STOP_SIGNALS
 from adp.methods import get_method
 
 
@@ -174,10 +179,46 @@ def _policy_version(plan: EvalPlan) -> int | None:
     return load_policy(plan.policy)[1].version
 
 
+class StopRequest:
+    """Set by a stop signal (``adp.jobenv.STOP_SIGNALS``: SLURM's time limit, a cancel): the
+    evaluation starts no new run, finishes those in flight and returns."""
+
+    def __init__(self, signal_name: str | None = None) -> None:
+        self.signal = signal_name
+        """Name of the stop signal that came (e.g. ``"SIGUSR1"``), None while none has."""
+
+    def __bool__(self) -> bool:
+        return self.signal is not None
+
+    @contextmanager
+    def installed(self) -> Iterator[StopRequest]:
+        """Catch the stop signals in this block (main thread only; elsewhere a no-op)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield self
+            return
+
+        def handler(signum: int, _frame: object) -> None:
+            self.signal = signal.Signals(signum).name
+
+        old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+        try:
+            yield self
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
 def run_eval(
-    plan: EvalPlan, out: Path, *, workers: int = 1, stream: TextIO | None = None
+    plan: EvalPlan,
+    out: Path,
+    *,
+    workers: int = 1,
+    stream: TextIO | None = None,
+    stop: StopRequest | None = None,
 ) -> list[RunRecord]:
-    """Run every pending run of `plan`, appending to `out`; returns the new records."""
+    """Run every pending run of `plan`, appending to `out`; returns the new records.  A stop
+    signal (see StopRequest; pass one to learn whether it came) ends it early, after the runs
+    in flight are recorded: rerunning with the same `out` goes on from there."""
     out_stream: TextIO = stream if stream is not None else sys.stderr
     method = get_method(plan.method)  # fail fast, before any process starts
     if method.needs_policy and plan.policy is None:
@@ -194,22 +235,30 @@ def run_eval(
     new: list[RunRecord] = []
     if not todo:
         return new
-    with ResultsWriter(out) as writer:
-        for rec in _results(plan, todo, workers):
+    stop = stop if stop is not None else StopRequest()
+    with stop.installed(), ResultsWriter(out) as writer:
+        for rec in _results(plan, todo, workers, stop):
             writer.append(rec)
             new.append(rec)
             progress.update(rec)
     progress.close()
+    if stop:
+        out_stream.write(
+            f"eval: stopped by {stop.signal} after the runs in flight; "
+            f"{len(todo) - len(new)} runs left (rerun with the same --out to go on)\n"
+        )
     return new
 
 
 def _results(
-    plan: EvalPlan, todo: Sequence[tuple[int, float, int]], workers: int
+    plan: EvalPlan, todo: Sequence[tuple[int, float, int]], workers: int, stop: StopRequest
 ) -> Iterator[RunRecord]:
     if workers <= 1:
         _init_worker(plan, 1)
         try:
             for t in todo:
+                if stop:
+                    return
                 yield _run_task(t)
         finally:
             for env, _ in _worker.get("envs", {}).values():
@@ -218,6 +267,37 @@ def _results(
         return
     ctx = mp.get_context("spawn")  # pybullet clients and torch threads do not survive fork well
     with ctx.Pool(
-        workers, initializer=_init_worker, initargs=(plan, 1), maxtasksperchild=200
+        workers, initializer=_init_pool_worker, initargs=(plan, 1), maxtasksperchild=200
     ) as pool:
-        yield from pool.imap_unordered(_run_task, todo, chunksize=1)
+        # Two runs per worker in flight at most, so that a stop leaves little to finish;
+        # results are taken as they come (the pool's callbacks run in its result thread).
+        finished: queue.SimpleQueue[tuple[bool, Any]] = queue.SimpleQueue()
+        waiting = iter(todo)
+        inflight = 0
+        while True:
+            while not stop and inflight < 2 * workers:
+                task = next(waiting, None)
+                if task is None:
+                    break
+                pool.apply_async(
+                    _run_task,
+                    (task,),
+                    callback=lambda rec: finished.put((True, rec)),
+                    error_callback=lambda exc: finished.put((False, exc)),
+                )
+                inflight += 1
+            if inflight == 0:
+                return
+            ok, value = finished.get()
+            inflight -= 1
+            if not ok:
+                raise value
+            yield value
+
+
+def _init_pool_worker(plan: EvalPlan, threads: int) -> None:
+    # The stop signals are the parent's to handle (it lets the runs in flight finish); a
+    # worker dies only with the pool.
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    _init_worker(plan, threads)
