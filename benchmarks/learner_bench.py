@@ -90,7 +90,9 @@ def bench_ingest(rb: Any, episodes: list[dict[str, np.ndarray]]) -> dict[str, fl
     }
 
 
-def make_sb3(episodes: list[dict[str, np.ndarray]], batch: int, seed: int) -> Any:
+def make_sb3(
+    episodes: list[dict[str, np.ndarray]], batch: int, seed: int, device: str = "cpu"
+) -> Any:
     import gymnasium as gym
     from stable_baselines3 import TD3
     from stable_baselines3.common.logger import configure
@@ -138,7 +140,7 @@ def make_sb3(episodes: list[dict[str, np.ndarray]], batch: int, seed: int) -> An
             net_arch=dict(pi=[], qf=[512, 256]),
             share_features_extractor=False,
         ),
-        device="cpu",
+        device=device,
         seed=seed,
     )
     rb = model.replay_buffer
@@ -170,10 +172,22 @@ def main() -> None:
         "--json", default=str(REPO / "results/bench/learner.json"), help="where to write results"
     )
     ap.add_argument("--threads", type=int, default=2, help="torch.set_num_threads for updates")
+    ap.add_argument(
+        "--device",
+        default="cpu",
+        help="torch device of the networks for both contenders: cpu (default), cuda, cuda:1, ...",
+    )
     ap.add_argument("--repeats", type=int, default=None, help="timed repeats per contender")
     ap.add_argument("--steps", type=int, default=None, help="updates per timed repeat")
     ap.add_argument("--extractor", default="pool_mlp", help="actor extractor: pool_mlp or conv1d")
     args = ap.parse_args()
+    try:
+        device = torch.device(args.device)
+        torch.empty(1, device=device)
+    except (RuntimeError, AssertionError) as exc:  # no such device, or torch built without it
+        raise SystemExit(
+            f"learner_bench: --device {args.device!r} is not usable here: {exc}"
+        ) from None
     # Many short interleaved rounds: the load of a shared machine drifts over seconds, so
     # each round's contenders see about the same conditions (per-round ratios below).
     repeats = args.repeats or (5 if args.quick else 15)
@@ -192,11 +206,14 @@ def main() -> None:
         ingest = bench_ingest(rb, episodes)
         learners = {
             impl: Learner(
-                spec, rb, TD3Config(implementation=impl, batch_size=128), initial_action=a0
+                spec,
+                rb,
+                TD3Config(implementation=impl, batch_size=128, device=args.device),
+                initial_action=a0,
             )
             for impl in ("fast", "torchrl")
         }
-        sb3 = make_sb3(episodes, 128, seed=0)
+        sb3 = make_sb3(episodes, 128, seed=0, device=args.device)
         contenders = {
             "adp-fast": learners["fast"].run,
             "adp-torchrl": learners["torchrl"].run,
@@ -238,6 +255,7 @@ def main() -> None:
         "cpu_count": os.cpu_count(),
         "torch": torch.__version__,
         "threads": args.threads,
+        "device": args.device,
         "load_average_start": list(load_start),
         "load_average_end": list(load_end),
         "obs_dim": OBS,
