@@ -6,8 +6,9 @@ to ``transitions/quarantine/``), runs TD3 updates while the updates-per-transiti
 allows, publishes a checkpoint every ``checkpoint_every`` updates, and persists its state
 (``learner.state``).  When the budget runs out before ``checkpoint_every`` (few actors), it
 publishes what it has, since the actors are waiting for a newer version; during the warm-up
-it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 / SIGUSR2 (SLURM preemption or time limit): save, publish,
-exit 0.  A restarted learner resumes from its state with no transition lost or counted twice.
+it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 / SIGUSR2 (SLURM
+preemption or time limit): save, publish, exit 0.  A restarted learner resumes from its state
+with no transition lost or counted twice.
 """
 
 from __future__ import annotations
