@@ -6,7 +6,8 @@
  * |d - D| <= r*sqrt(2).  A box is free if D - err > its half-diagonal, collides if
  * D + err < its smaller half side; otherwise the endpoints of the cells around it are tested
  * exactly against the whole box: in one pass over the cells of its bounding box when it spans
- * a few cells, else after splitting it into sub-boxes decided the same way. */
+ * a few cells (unless the two discs that cover its halves are clear: then it is free), else
+ * after splitting it into sub-boxes decided the same way. */
 #include "scangrid.h"
 #include <math.h>
 #include <stdlib.h>
@@ -331,6 +332,17 @@ int adp_grid_box_collides_slow(const adp_grid *g, const adp_box *box, double x, 
         if (d_centre + g->err < box->amin[0]) return 1;
     } else if (g->npts == 0) {
         return 0;
+    }
+    /* Quick accept by the two-disc cover (adp_box): no endpoint within cover_r of either
+     * half's centre, so none in the box; the same answer as the exact pass, cheaper. */
+    {
+        const double ux = box->hx >= box->hy ? c : -s, uy = box->hx >= box->hy ? s : c;
+        const double ox = box->cover_off * ux, oy = box->cover_off * uy;
+        const double d1 = adp_grid_dist(g, x + ox, y + oy);
+        if (d1 < ADP_FAR && d1 - g->err > box->cover_r) {
+            const double d2 = adp_grid_dist(g, x - ox, y - oy);
+            if (d2 < ADP_FAR && d2 - g->err > box->cover_r) return 0;
+        }
     }
     const double ac = fabs(c), as = fabs(s);
     return points_near_in_box(g, box, x, y, c, s, x, y, box->hx * ac + box->hy * as,

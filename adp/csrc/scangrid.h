@@ -56,6 +56,9 @@ typedef struct {
     double half_diag; /* sqrt(hx^2 + hy^2) */
     double ax[ADP_BOX_LEVELS], ay[ADP_BOX_LEVELS], ah[ADP_BOX_LEVELS], amin[ADP_BOX_LEVELS];
     int sx[ADP_BOX_LEVELS], sy[ADP_BOX_LEVELS];
+    /* Two-disc cover: the box lies inside the discs of radius cover_r around the centres of
+     * its two halves, cover_off from its centre along its longer side (x when hx >= hy). */
+    double cover_off, cover_r;
 } adp_box;
 
 static inline adp_box adp_box_make(double hx, double hy) {
@@ -80,6 +83,9 @@ static inline adp_box adp_box_make(double hx, double hy) {
         b.ah[l] = l == 0 ? b.half_diag : sqrt(ax * ax + ay * ay);
         b.amin[l] = ax < ay ? ax : ay;
     }
+    const double lo = hx < hy ? hx : hy, hi = hx < hy ? hy : hx;
+    b.cover_off = 0.5 * hi;
+    b.cover_r = sqrt(0.25 * hi * hi + lo * lo);
     return b;
 }
 
