@@ -2,7 +2,7 @@
 
 Runs MPPI-DDP (the MPPI planner on the DDP schedule T = 2, N = 20, p = 1.7, the decremental
 mode's constant initial action) at 1.5 m/s over 20 official BARN worlds spread over the index
-range, through ``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
+range, three passes over them (the headline is the median pass; the parts add up all), through ``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
 reports the real-time factor (simulated seconds per wall second) with the wall time split into:
 
 - physics: drive, stepSimulation and contact checks (``Simulation.timers()``);
@@ -20,7 +20,7 @@ process CPU time is printed next to it (and the load averages are stored).
 The floor is the bare ``stepSimulation`` cost per simulated second at the physics rate (and at
 100 Hz for comparison), measured in the same process on one of the worlds.
 
-    python benchmarks/sim_bench.py [--quick] [--json PATH] [--cpu N] [--physics-hz HZ]
+    python benchmarks/sim_bench.py [--quick] [--repeats R] [--json PATH] [--cpu N] [--physics-hz HZ]
 """
 
 from __future__ import annotations
@@ -71,7 +71,6 @@ PARTS = (
 )
 
 
-
 def spread_ids(ids: list[int], count: int) -> list[int]:
     """`count` world ids spread evenly over the sorted index range."""
     ids = sorted(ids)
@@ -116,7 +115,11 @@ def floor_ms_per_sim_s(env: Any, hz: float, steps: int) -> float:
 
 
 def run(
-    worlds_dir: Path, ids: list[int], seed: int, physics_hz: float | None = None
+    worlds_dir: Path,
+    ids: list[int],
+    seed: int,
+    physics_hz: float | None = None,
+    repeats: int = 1,
 ) -> dict[str, Any]:
     method = get_method(METHOD)
     env_cfg = EnvConfig() if physics_hz is None else replace(EnvConfig(), physics_rate=physics_hz)
@@ -138,7 +141,7 @@ def run(
         counters = PlanCounters(env.controller.planner)
         nav = env.episode.navigator
         episodes = []
-        for wid in ids:
+        for repeat, wid in ((r, w) for r in range(repeats) for w in ids):
             t0s = env.sim.timers()
             g0, c0, n0 = counters.grid_ns, counters.core_ns, len(policy_ns)
             p0 = sum(policy_ns)
@@ -169,6 +172,7 @@ def run(
             sim_s = env.sim.sim_time
             episodes.append(
                 {
+                    "repeat": repeat,
                     "world_id": wid,
                     "outcome": res.outcome,
                     "sim_s": sim_s,
@@ -207,7 +211,15 @@ def summarise(r: dict[str, Any]) -> dict[str, Any]:
     per = {k: sum(e["ms"][k] for e in eps) / sim for k in PARTS}
     pol = sum(e["adp_policy_ms"] for e in eps) / sim
     cycles = sum(e["cycles"] for e in eps)
+    passes = sorted({e.get("repeat", 0) for e in eps})
+    rtf_passes = [
+        sum(e["sim_s"] for e in eps if e.get("repeat", 0) == p)
+        / sum(e["wall_s"] for e in eps if e.get("repeat", 0) == p)
+        for p in passes
+    ]
     return {
+        "rtf_passes": rtf_passes,
+        "rtf_median_of_passes": statistics.median(rtf_passes),
         "sim_s": sim,
         "wall_s": wall,
         "rtf": sim / wall,
@@ -227,7 +239,10 @@ def summarise(r: dict[str, Any]) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="5 worlds instead of 20")
+    ap.add_argument("--quick", action="store_true", help="5 worlds instead of 20, one pass")
+    ap.add_argument(
+        "--repeats", type=int, default=3, help="passes over the worlds (default 3; --quick: 1)"
+    )
     ap.add_argument(
         "--json", type=Path, default=REPO / "results/bench/sim.json", help="output JSON path"
     )
@@ -250,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     core = pin_one_core(args.cpu)
     ids = spread_ids(world_ids(wdir), 5 if args.quick else 20)
     load0 = os.getloadavg()
-    r = run(wdir, ids, args.seed, args.physics_hz)
+    repeats = 1 if args.quick else max(1, args.repeats)
+    r = run(wdir, ids, args.seed, args.physics_hz, repeats)
     load1 = os.getloadavg()
     s = summarise(r)
     hz = r["physics_hz"]
@@ -270,7 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     print()
     fl = r["floor_ms_per_sim_s"]
     print(
-        f"real-time factor: {s['rtf']:.1f}x (median episode {s['rtf_median_episode']:.1f}x; "
+        f"real-time factor: {s['rtf_median_of_passes']:.1f}x, the median of {repeats} passes ("
+        + ", ".join(f"{x:.1f}x" for x in s["rtf_passes"])
+        + f"; all together {s['rtf']:.1f}x, median episode {s['rtf_median_episode']:.1f}x, "
         f"on process CPU time {s['rtf_cpu']:.1f}x), target {TARGET_RTF:g}x"
     )
     print(
@@ -301,7 +319,8 @@ def main(argv: list[str] | None = None) -> int:
         "floor_ms_per_sim_s": fl,
         "policy_us_median": r["policy_us_median"],
         "target_rtf": TARGET_RTF,
-        "target_met": s["rtf"] >= TARGET_RTF,
+        "repeats": repeats,
+        "target_met": s["rtf_median_of_passes"] >= TARGET_RTF,
         "episodes": r["episodes"],
     }
     args.json.parent.mkdir(parents=True, exist_ok=True)
