@@ -198,3 +198,23 @@ def test_killed_writer_leaves_a_readable_file(tmp_path: Path) -> None:
         records = read_records(path)
     assert len(records) >= 10
     assert [r.seed for r in records] == list(range(len(records)))
+
+
+def test_a_compressed_file_is_read_as_it_is_and_never_appended_to(tmp_path: Path) -> None:
+    import gzip
+
+    plain = tmp_path / "r.jsonl"
+    with ResultsWriter(plain) as w:
+        for seed in range(3):
+            w.append(make_record(seed=seed))
+    packed = tmp_path / "r.jsonl.gz"
+    packed.write_bytes(gzip.compress(plain.read_bytes()))
+    assert read_records(packed) == read_records(plain)
+    assert recorded_keys(packed) == recorded_keys(plain)
+    with pytest.raises(ResultsError, match="compressed results file is read-only"):
+        ResultsWriter(packed)
+    assert read_records(packed) == read_records(plain)  # untouched
+    cut = tmp_path / "cut.jsonl.gz"
+    cut.write_bytes(packed.read_bytes()[:-10])
+    with pytest.raises(ResultsError, match="cut.jsonl.gz: not a complete gzip file"):
+        read_records(cut)

@@ -71,7 +71,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "(ablation)."
         ),
     )
-    p.add_argument("files", nargs="+", metavar="FILE", help="results files (.jsonl), merged")
+    p.add_argument(
+        "files", nargs="+", metavar="FILE", help="results files (.jsonl or .jsonl.gz), merged"
+    )
     p.add_argument(
         "--format",
         choices=("md", "tex", "csv"),

@@ -11,6 +11,8 @@ Owns the on-disk rules of ``results/eval/*.jsonl``:
   ignored with a :class:`ResultsWarning`, any other bad line is a :class:`ResultsError` naming
   the file, the line number and the field.
 - :func:`recorded_keys` gives the runner the set of runs already done, to skip them on resume.
+- A finished file may be committed gzip-compressed (``.jsonl.gz``): the readers take it as it
+  is, the writer refuses it (appending needs the plain file).
 
 Concurrency: several worker processes on one machine may each open a :class:`ResultsWriter`
 on the same file (each its own, opened after any fork: a writer refuses to be used from a
@@ -23,6 +25,7 @@ the runner's parent collects results from its workers and is the only one that a
 from __future__ import annotations
 
 import fcntl
+import gzip
 import os
 import threading
 import warnings
@@ -33,6 +36,7 @@ from adp.evaluation.records import ResultsError, ResultsWarning, RunKey, RunReco
 from adp.fileio import fsync_dir
 
 _TAIL_CHUNK = 4096
+GZIP_SUFFIX = ".gz"
 
 
 def read_records(path: str | os.PathLike[str]) -> list[RunRecord]:
@@ -52,6 +56,11 @@ def read_records(path: str | os.PathLike[str]) -> list[RunRecord]:
         raise ResultsError(f"{p}: is a directory, expected a .jsonl results file") from None
     except OSError as exc:
         raise ResultsError(f"{p}: cannot read ({exc.strerror})") from None
+    if p.suffix == GZIP_SUFFIX:
+        try:
+            data = gzip.decompress(data)
+        except (OSError, EOFError) as exc:
+            raise ResultsError(f"{p}: not a complete gzip file ({exc})") from None
     lines = data.split(b"\n")
     tail = lines.pop()  # b"" when the file ends with a newline
     if tail:
@@ -90,6 +99,11 @@ class ResultsWriter:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
+        if self.path.suffix == GZIP_SUFFIX:
+            raise ResultsError(
+                f"{self.path}: a compressed results file is read-only; append to a .jsonl "
+                "and compress it when it is complete"
+            )
         self._lock = threading.Lock()
         # flock belongs to the open file description, which a forked child shares with its
         # parent: the lock would not separate them, so each process must open its own writer.
