@@ -103,16 +103,24 @@ def catch_stop_signals() -> list[int]:
 
 
 @contextmanager
-def stop_signals_noted() -> Iterator[list[int]]:
-    """catch_stop_signals for the duration of a block, the previous handlers restored after it
-    (for commands that also run inside other programs, such as the tests).  Outside the main
-    thread, where handlers cannot be set, it notes nothing."""
+def stop_signals_handled(handler: Callable[[int], None]) -> Iterator[None]:
+    """``handler(signum)`` for STOP_SIGNALS during a block, the previous handlers restored
+    after it (for commands that also run inside other programs, such as the tests).  Outside
+    the main thread, where handlers cannot be set, it installs nothing."""
     if threading.current_thread() is not threading.main_thread():
-        yield []
+        yield
         return
-    old = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    old = {s: signal.signal(s, lambda signum, _frame: handler(signum)) for s in STOP_SIGNALS}
     try:
-        yield catch_stop_signals()
+        yield
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+@contextmanager
+def stop_signals_noted() -> Iterator[list[int]]:
+    """catch_stop_signals for the duration of a block (see stop_signals_handled)."""
+    caught: list[int] = []
+    with stop_signals_handled(caught.append):
+        yield caught

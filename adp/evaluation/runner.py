@@ -17,7 +17,6 @@ import os
 import queue
 import signal
 import sys
-import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -30,7 +29,7 @@ from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
-from adp.jobenv import STOP_SIGNALS
+from adp.jobenv import STOP_SIGNALS, stop_signals_handled
 from adp.methods import get_method
 
 
@@ -193,19 +192,12 @@ class StopRequest:
     @contextmanager
     def installed(self) -> Iterator[StopRequest]:
         """Catch the stop signals in this block (main thread only; elsewhere a no-op)."""
-        if threading.current_thread() is not threading.main_thread():
-            yield self
-            return
 
-        def handler(signum: int, _frame: object) -> None:
+        def note(signum: int) -> None:
             self.signal = signal.Signals(signum).name
 
-        old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
-        try:
+        with stop_signals_handled(note):
             yield self
-        finally:
-            for s, h in old.items():
-                signal.signal(s, h)
 
 
 def run_eval(
