@@ -350,6 +350,7 @@ static PyObject *py_map_update(PyObject *self, PyObject *args) {
         Py_BEGIN_ALLOW_THREADS
         updated = adp_map_update(&p, L.buf, S.buf, scan_id, &sc);
         Py_END_ALLOW_THREADS
+        if (updated < 0) PyErr_NoMemory();
     }
     free(tmp);
     PyBuffer_Release(&R);

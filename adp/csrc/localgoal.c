@@ -30,17 +30,10 @@ int adp_sight_goal(const double *path, int n, double px, double py, const adp_si
     const double L = sp->lookahead;
     int nc = (int)ceil(L / sp->step - 1e-9);
     if (nc < 1) nc = 1;
-    double *cand = malloc((size_t)nc * 2 * sizeof *cand);
-    double *pc = malloc((size_t)nc * sizeof *pc);
-    double *clear = malloc((size_t)nc * sizeof *clear);
-    double *seg = malloc((size_t)nc * 3 * sizeof *seg); /* robot-to-candidate sx, sy, len2 */
-    if (!cand || !pc || !clear || !seg) {
-        free(cand);
-        free(pc);
-        free(clear);
-        free(seg);
-        return -1;
-    }
+    /* per candidate: its point, the path's clearance, the line's, robot-to-it sx, sy, len2 */
+    double *cand = malloc((size_t)nc * 7 * sizeof *cand);
+    if (cand == NULL) return -1;
+    double *pc = cand + 2 * nc, *clear = pc + nc, *seg = clear + nc;
     adp_path_pos pos = {0, 0.0, 0.0};
     if (n > 1) adp_path_project(path, n, px, py, &pos);
     for (int k = 0; k < nc; k++) {
@@ -100,8 +93,5 @@ int adp_sight_goal(const double *path, int n, double px, double py, const adp_si
     out[0] = cand[2 * pick];
     out[1] = cand[2 * pick + 1];
     free(cand);
-    free(pc);
-    free(clear);
-    free(seg);
     return 0;
 }

@@ -149,51 +149,33 @@ long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int
     ctx c = {p, logodds, stamp, 2 * scan_id, 2 * scan_id + 1, 0};
     const double U = p->nx, V = p->ny;
     /* Every beam's end points, computed once for both passes (a beam costs a cos and a sin);
-     * kind: 0 skipped, 1 no return, 2 hit.  Without memory for them, each pass recomputes. */
-    double *ends = malloc((size_t)scan->n * 4 * sizeof *ends);
-    signed char *kind = malloc((size_t)scan->n);
+     * kind: 0 skipped, 1 no return, 2 hit. */
+    double *ends = malloc(((size_t)scan->n + 1) * 4 * sizeof *ends);
+    signed char *kind = malloc((size_t)scan->n + 1);
     if (ends == NULL || kind == NULL) {
         free(ends);
         free(kind);
-        ends = NULL;
-        kind = NULL;
+        return -1;
     }
-    double u0, v0, u1, v1;
-    int hit;
-    walk w[LANES];
-    int nw = 0;
-    if (ends != NULL) {
-        for (int k = 0; k < scan->n; k++) {
-            double *e = ends + 4 * k;
-            kind[k] = beam(p, scan, k, e, e + 1, e + 2, e + 3, &hit) ? (signed char)(1 + hit) : 0;
-        }
+    for (int k = 0; k < scan->n; k++) {
+        double *e = ends + 4 * k;
+        int hit;
+        kind[k] = beam(p, scan, k, e, e + 1, e + 2, e + 3, &hit) ? (signed char)(1 + hit) : 0;
     }
     /* Hits first, so that no beam of this scan clears a cell another beam saw occupied. */
     for (int k = 0; k < scan->n; k++) {
-        if (ends != NULL) {
-            if (kind[k] != 2) continue;
-            u1 = ends[4 * k + 2];
-            v1 = ends[4 * k + 3];
-        } else if (!beam(p, scan, k, &u0, &v0, &u1, &v1, &hit) || !hit) {
-            continue;
-        }
-        if (u1 >= 0.0 && u1 < U && v1 >= 0.0 && v1 < V)
+        const double u1 = ends[4 * k + 2], v1 = ends[4 * k + 3];
+        if (kind[k] == 2 && u1 >= 0.0 && u1 < U && v1 >= 0.0 && v1 < V)
             mark_occ(&c, cell_index(u1, p->nx), cell_index(v1, p->ny));
     }
+    walk w[LANES];
+    int nw = 0;
     for (int k = 0; k < scan->n; k++) {
-        if (ends != NULL) {
-            if (kind[k] == 0) continue;
-            u0 = ends[4 * k];
-            v0 = ends[4 * k + 1];
-            u1 = ends[4 * k + 2];
-            v1 = ends[4 * k + 3];
-            hit = kind[k] == 2;
-        } else if (!beam(p, scan, k, &u0, &v0, &u1, &v1, &hit)) {
-            continue;
-        }
+        if (kind[k] == 0) continue;
+        double u0 = ends[4 * k], v0 = ends[4 * k + 1], u1 = ends[4 * k + 2], v1 = ends[4 * k + 3];
         int inside = u1 >= 0.0 && u1 < U && v1 >= 0.0 && v1 < V;
         if (!clip(&u0, &v0, &u1, &v1, U, V)) continue; /* an inside end stays put */
-        walk_init(&w[nw++], p->nx, p->ny, u0, v0, u1, v1, hit && inside);
+        walk_init(&w[nw++], p->nx, p->ny, u0, v0, u1, v1, kind[k] == 2 && inside);
         if (nw == LANES) {
             walk_lanes(&c, w, nw);
             nw = 0;

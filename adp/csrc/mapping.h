@@ -32,7 +32,7 @@ typedef struct {
  * beam crosses gets l_free.  `stamp` (nx*ny, zeroed before the first scan) remembers which
  * scan touched a cell; `scan_id` must grow by one per call, from 1, and stay below 2^30.
  * NaN readings and readings below range_min are skipped.  Returns the number of cells
- * updated. */
+ * updated, or -1 when memory for the scan's beams ran out (the grid is then unchanged). */
 long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int32_t scan_id,
                     const adp_scan *scan);
 
