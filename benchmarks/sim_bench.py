@@ -211,10 +211,10 @@ def summarise(r: dict[str, Any]) -> dict[str, Any]:
     per = {k: sum(e["ms"][k] for e in eps) / sim for k in PARTS}
     pol = sum(e["adp_policy_ms"] for e in eps) / sim
     cycles = sum(e["cycles"] for e in eps)
-    passes = sorted({e.get("repeat", 0) for e in eps})
+    passes = sorted({e["repeat"] for e in eps})
     rtf_passes = [
-        sum(e["sim_s"] for e in eps if e.get("repeat", 0) == p)
-        / sum(e["wall_s"] for e in eps if e.get("repeat", 0) == p)
+        sum(e["sim_s"] for e in eps if e["repeat"] == p)
+        / sum(e["wall_s"] for e in eps if e["repeat"] == p)
         for p in passes
     ]
     return {
