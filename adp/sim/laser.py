@@ -34,14 +34,6 @@ class Laser:
         self.index = RayIndex(np.ascontiguousarray(centres, dtype=np.float64), float(radius))
         self._exact = np.empty(N_BEAMS)
 
-    def exact(
-        self, x: float, y: float, heading: float, out: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Noise-free distances from the laser origin (x, y); inf where nothing is met within RANGE_MAX."""
-        buf = self._exact if out is None else out
-        self.index.cast(x, y, heading, ANGLES, buf, RANGE_MAX)
-        return buf
-
     def scan(self, x: float, y: float, heading: float, rng: np.random.Generator) -> np.ndarray:
         """A new float64 (720,) scan following the conventions of this module."""
         d = self._exact
