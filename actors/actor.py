@@ -28,7 +28,7 @@ from adp.config.schema import Config
 from adp.envs.nav_env import ADPNavEnv
 from adp.evaluation.score import run_score
 from adp.fileio import read_json, remove_stale_temps
-from adp.jobenv import STOP_SIGNALS, JobContext
+from adp.jobenv import STOP_SIGNALS, JobContext, settle_heap
 from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action
 from adp.rundir import RunDir
 from adp.runstate import Heartbeat, write_heartbeat
@@ -135,6 +135,7 @@ class Actor:
             self.stopping = True
         remove_stale_temps(self.rd.ensure_actor_dir(self.actor_id), older_than_s=0)
         policy = self.latest_policy() or self.initial_policy()
+        settle_heap()  # the environment and the first policy are built; episodes from here
         limit = self.cfg.actors.max_episodes
         try:
             while not self._should_stop(limit):

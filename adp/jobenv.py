@@ -2,11 +2,14 @@
 
 Actors and the learner call :meth:`JobContext.from_env` once at start; outside SLURM every
 field is None (restart count 0).  One table (:data:`SLURM_VARIABLES`) maps variables to fields.
+The stop signals and the heap settling below are the other things every long-running process
+of a job shares.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import gc
 import os
 import signal
 import threading
@@ -124,3 +127,16 @@ def stop_signals_noted() -> Iterator[list[int]]:
     caught: list[int] = []
     with stop_signals_handled(caught.append):
         yield caught
+
+
+def settle_heap() -> None:
+    """Collect once, then exempt every object alive now from the cyclic garbage collector.
+
+    For a process that has built what it keeps for its life (imports, environment, policy)
+    and now runs episodes: otherwise every full collection re-traverses those ~200,000
+    objects (torch's, mostly), about 37 ms each, several times a minute (measured by
+    benchmarks/sim_bench.py).  Objects made later are collected as usual; those alive now
+    are never freed by the collector, only by reference counting, so call it once, after the
+    setup, not per episode."""
+    gc.collect()
+    gc.freeze()

@@ -50,6 +50,7 @@ from adp.evaluation.episode import (
     make_env,
     run_episode,
 )
+from adp.jobenv import settle_heap
 from adp.methods import get_method
 from adp.planning.settings import PlannerConfig
 from adp.worlds.layout import official_world_dir, world_ids
@@ -139,6 +140,7 @@ def run(
 
         source = PolicySource(fn)
         counters = PlanCounters(env.controller.planner)
+        settle_heap()  # as an eval worker does once its environment is built
         nav = env.episode.navigator
         episodes = []
         for repeat, wid in ((r, w) for r in range(repeats) for w in ids):

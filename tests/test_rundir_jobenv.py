@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
+from collections.abc import Iterator
+from pathlib import Path
+
 import pytest
 
-from adp.jobenv import JobContext
+from adp.jobenv import JobContext, settle_heap
 
 
 def test_outside_slurm() -> None:
@@ -61,3 +66,52 @@ def test_reads_os_environ_by_default(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("SLURM_RESTART_COUNT", "1")
     ctx = JobContext.from_env()
     assert ctx.job_id == "99" and ctx.restart_count == 1
+
+
+@pytest.fixture
+def unfrozen() -> Iterator[None]:
+    gc.unfreeze()
+    yield
+    gc.unfreeze()
+
+
+class _Cycle:
+    def __init__(self) -> None:
+        self.me = self
+
+
+def test_settle_heap_exempts_what_exists_and_still_collects_what_comes(unfrozen: None) -> None:
+    kept = _Cycle()
+    settle_heap()
+    assert gc.get_freeze_count() > 0
+    # the object alive at settling is out of the collector's generations ...
+    assert not any(o is kept for g in (0, 1, 2) for o in gc.get_objects(generation=g))
+    # ... and garbage made afterwards is still found
+    later = weakref.ref(_Cycle())
+    gc.collect()
+    assert later() is None
+
+
+def test_eval_worker_settles_the_heap_once_its_environment_is_built(
+    generated_worlds: Path, unfrozen: None
+) -> None:
+    from adp.evaluation import runner
+    from adp.evaluation.runner import EvalPlan
+
+    plan = EvalPlan(
+        method="DWA",
+        world_dir=generated_worlds,
+        world_dir_name="gen",
+        world_ids=(0,),
+        max_speeds=(1.0,),
+        runs=1,
+    )
+    runner._init_worker(plan, 1)
+    try:
+        assert gc.get_freeze_count() == 0
+        runner._run_task(plan.tasks()[0])
+        assert gc.get_freeze_count() > 0
+    finally:
+        for env, _ in runner._worker["envs"].values():
+            env.close()
+        runner._worker.clear()

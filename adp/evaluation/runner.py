@@ -29,7 +29,7 @@ from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
-from adp.jobenv import STOP_SIGNALS, stop_signals_handled
+from adp.jobenv import STOP_SIGNALS, settle_heap, stop_signals_handled
 from adp.methods import get_method
 
 
@@ -108,6 +108,7 @@ def _run_task(task: tuple[int, float, int]) -> RunRecord:
     if speed not in envs:
         env = make_env(method, plan.world_dir, speed, eval_env_config(plan.env), plan.actions)
         envs[speed] = (env, policy_source(method, env, plan.policy))
+        settle_heap()  # what the worker keeps is built; spare the collector from re-reading it
     env, source = envs[speed]
     res = run_episode(
         env, method, source, world_dir_name=plan.world_dir_name, world_id=world_id, seed=seed
