@@ -1,7 +1,8 @@
 """Ray casting and physics costs of the simulation layer, measured side by side in one run.
 
 Prints a table of medians and optionally writes them as JSON (default results/bench/raycast.json):
-world build (first world, reused pool), one 720-beam scan with the C caster, its numpy twin,
+world build (first world, reused pool), one 720-beam scan with the C caster (its sweep over the
+shapes, and its walk ray by ray), its numpy twin,
 pybullet rayTestBatch over separate exact-cylinder bodies and over one merged triangle mesh,
 stepSimulation per step at several rates, and the Jackal's (v, w) step responses.
 
@@ -166,7 +167,20 @@ def main() -> None:
         for x, y, h in ps:
             ix.cast(x, y, h, ANGLES, out, RANGE_MAX)
 
-    timings["c_scan_us"] = median_us(c_scans, reps, 20) / len(ps)
+    # The same scans walked ray by ray: angles 2e-9 rad off even spacing take the walk
+    # (adp_rc_cast sweeps a scan only when its angles are evenly spaced within 1e-9 rad).
+    uneven = ANGLES + np.where(np.arange(len(ANGLES)) % 2 == 0, 0.0, 2e-9)
+
+    def c_walks() -> None:
+        for x, y, h in ps:
+            ix.cast(x, y, h, uneven, out, RANGE_MAX)
+
+    c_scan, c_walk = [], []
+    for _ in range(3):  # alternated, so that both see the same machine
+        c_scan.append(median_us(c_scans, reps, 20) / len(ps))
+        c_walk.append(median_us(c_walks, reps, 20) / len(ps))
+    timings["c_scan_us"] = statistics.median(c_scan)
+    timings["c_walk_scan_us"] = statistics.median(c_walk)
     timings["numpy_twin_scan_us"] = median_us(
         lambda: [cast_reference(centres, 0.075, x, y, ANGLES + h, RANGE_MAX) for x, y, h in ps],
         max(3, reps // 4),
@@ -220,6 +234,7 @@ def main() -> None:
     print(f"{'measure':40s} {'median':>12s}")
     for k, v in timings.items():
         print(f"{k:40s} {v:12.1f}")
+    print(f"{'C walk / C sweep per scan':40s} {timings['c_walk_scan_us'] / timings['c_scan_us']:11.1f}x")
     print(
         f"{'C vs pybullet (bodies) per scan':40s} {timings['pybullet_bodies_scan_us'] / timings['c_scan_us']:11.0f}x"
     )

@@ -165,3 +165,55 @@ def test_out_may_alias_angles_and_index_is_reusable_from_threads() -> None:
     assert len(results) == 200
     for r in results:
         np.testing.assert_array_equal(r, want)
+
+
+def walk_each(ix: RayIndex, x: float, y: float, heading: float, angles: np.ndarray, rmax: float):
+    """Ray by ray (one angle per call): the grid walk of adp_rc_cast_one."""
+    return np.array([cast(ix, x, y, heading, np.array([a]), rmax)[0] for a in angles])
+
+
+@pytest.mark.parametrize(
+    ("n", "half", "r", "segments"),
+    [(300, 4.0, 0.075, False), (30, 10.0, 0.4, False), (120, 3.0, 0.075, True), (3, 1.0, 0.9, False)],
+)
+def test_scan_sweep_gives_the_walks_values_bit_for_bit(
+    n: int, half: float, r: float, segments: bool
+) -> None:
+    # a scan (>= 64 evenly spaced angles) is cast by sweeping the shapes over the beams; every
+    # value must be the walk's exactly: fans of 270 and 360 degrees and a narrow one, headings
+    # beyond +-pi, short and unlimited ranges, origins inside circles and outside the grid
+    rng = np.random.default_rng(11)
+    centres = rng.uniform(-half, half, (n, 2))
+    segs = rng.uniform(-half, half, (6, 4)) if segments else None
+    ix = RayIndex(centres, r, segments=segs)
+    fans = [ANGLES, np.linspace(-math.pi, math.pi, 720), np.linspace(0.0, 2 * math.pi, 361)[:-1],
+            np.linspace(-0.2, 0.3, 64)]  # fmt: skip
+    poses = [tuple(rng.uniform(-1.2 * half, 1.2 * half, 2)) + (rng.uniform(-9.0, 9.0),)
+             for _ in range(12)]  # fmt: skip
+    poses += [(centres[0, 0] + 0.3 * r, centres[0, 1], 0.5), (-3.0 * half, 0.0, 0.1)]
+    for fan in fans:
+        for x, y, h in poses:
+            for rmax in (0.5 * half, RANGE_MAX, math.inf):
+                np.testing.assert_array_equal(
+                    cast(ix, x, y, h, fan, rmax), walk_each(ix, x, y, h, fan, rmax)
+                )
+
+
+def test_scan_sweep_on_official_worlds(barn_dir) -> None:
+    rng = np.random.default_rng(3)
+    for wid in (0, 120, 299):
+        centres = world.world_circles(read_world(barn_dir, wid).grid)
+        ix = RayIndex(centres, geometry.CYLINDER_RADIUS)
+        for _ in range(8):
+            x, y, h = rng.uniform(-4.4, -0.1), rng.uniform(2.0, 13.0), rng.uniform(-3.2, 3.2)
+            np.testing.assert_array_equal(
+                cast(ix, x, y, h, ANGLES, RANGE_MAX), walk_each(ix, x, y, h, ANGLES, RANGE_MAX)
+            )
+
+
+def test_uneven_angles_are_cast_ray_by_ray() -> None:
+    ix = RayIndex(np.array([[1.0, 0.0], [0.0, 2.0]]), 0.3)
+    uneven = np.sort(np.random.default_rng(5).uniform(-2.0, 2.0, 100))
+    got = cast(ix, 0.0, 0.0, 0.2, uneven)
+    np.testing.assert_array_equal(got, walk_each(ix, 0.0, 0.0, 0.2, uneven, 30.0))
+    assert np.isfinite(got).sum() > 10

@@ -331,7 +331,102 @@ double adp_rc_cast_one(const adp_rc_index *ix, double ox, double oy, double thet
     return best <= max_dist ? best : INFINITY;
 }
 
+/* Scans of at least this many rays at evenly spaced angles are cast by the sweep below. */
+#define RC_SWEEP_MIN_RAYS 64
+/* Beams added on either side of a circle's angular window (its edges are computed with a
+ * bound, not exactly; a beam too many is only a wasted test). */
+#define RC_SWEEP_MARGIN 2
+/* Circles whose angular half-width bound exceeds this (rad) are tested against every beam. */
+#define RC_SWEEP_WIDE 1.0
+
+/* The step of angles[] when they are evenly spaced and increasing (each within 1e-9 rad of
+ * angles[0] + k * step), else 0. */
+static double even_step(const double *angles, size_t n) {
+    if (n < 2 || !isfinite(angles[0]) || !isfinite(angles[n - 1])) return 0.0;
+    const double step = (angles[n - 1] - angles[0]) / (double)(n - 1);
+    if (!(step > 1e-9)) return 0.0;
+    for (size_t k = 0; k < n; k++)
+        if (!(fabs(angles[k] - (angles[0] + step * (double)k)) <= 1e-9)) return 0.0;
+    return step;
+}
+
+/* Test the beams lo..hi (clipped to 0..n-1) against circle (cx, cy) into best[]. */
+static void sweep_beams(const adp_rc_index *ix, double ox, double oy, const double *dir,
+                        double cx, double cy, long lo, long hi, long n, double *best) {
+    if (lo < 0) lo = 0;
+    if (hi > n - 1) hi = n - 1;
+    for (long k = lo; k <= hi; k++) {
+        const double t = hit_circle(ox, oy, dir[2 * k], dir[2 * k + 1], cx, cy, ix->radius);
+        if (t < best[k]) best[k] = t;
+    }
+}
+
+/* A whole scan by sweeping the shapes instead of walking the rays: every circle is tested
+ * against the beams whose directions pass within its angular radius asin(r / D) (bounded by
+ * r / sqrt(D^2 - r^2), widened by RC_SWEEP_MARGIN beams), every segment against every beam.
+ * Beam k keeps the least hit_circle / hit_segment value over the shapes, with the same
+ * direction cos/sin(heading + angles[k]) as adp_rc_cast_one, whose walk finds that same least
+ * value (see the top of this file): the two give identical distances, which the tests check
+ * bit for bit.  A circle's window is the beams within its angular half-width of its bearing,
+ * taken at every turn (bearing + 2 pi m) that meets the scan's angle range.  dir: 2n doubles;
+ * out may be angles itself. */
+static void cast_sweep(const adp_rc_index *ix, double ox, double oy, double heading,
+                       const double *angles, size_t n_rays, double step, double max_dist,
+                       double *dir, double *out) {
+    const long n = (long)n_rays;
+    const double a0 = angles[0], a1 = angles[n - 1]; /* before out[], which may alias angles */
+    for (long k = 0; k < n; k++) {
+        const double theta = heading + angles[k];
+        dir[2 * k] = cos(theta);
+        dir[2 * k + 1] = sin(theta);
+        out[k] = INFINITY;
+    }
+    const double r = ix->radius, r2 = r * r;
+    const double two_pi = 6.283185307179586;
+    for (size_t i = 0; i < ix->n_circles; i++) {
+        const double cx = ix->circles[2 * i], cy = ix->circles[2 * i + 1];
+        const double fx = cx - ox, fy = cy - oy, d2 = fx * fx + fy * fy;
+        /* every hit is at least D - r away: beyond max_dist it could not count */
+        if (d2 > r2 && sqrt(d2) - r > max_dist + 1e-6 * (1.0 + max_dist)) continue;
+        const double half = d2 > r2 ? r / sqrt(d2 - r2) : INFINITY;
+        if (!(half <= RC_SWEEP_WIDE)) {
+            sweep_beams(ix, ox, oy, dir, cx, cy, 0, n - 1, n, out);
+            continue;
+        }
+        const double phi = atan2(fy, fx) - heading; /* bearing in the frame of angles[] */
+        const double w = half + RC_SWEEP_MARGIN * step;
+        for (double m = floor((a0 - phi - w) / two_pi); m <= ceil((a1 - phi + w) / two_pi); m++) {
+            const double c = phi + two_pi * m;
+            if (c + w < a0 || c - w > a1) continue;
+            const long lo = (long)floor((c - w - a0) / step), hi = (long)ceil((c + w - a0) / step);
+            sweep_beams(ix, ox, oy, dir, cx, cy, lo, hi, n, out);
+        }
+    }
+    for (size_t s = 0; s < ix->n_segments; s++) {
+        const double *seg = ix->segments + 4 * s;
+        for (long k = 0; k < n; k++) {
+            const double t = hit_segment(ox, oy, dir[2 * k], dir[2 * k + 1], seg);
+            if (t < out[k]) out[k] = t;
+        }
+    }
+    for (long k = 0; k < n; k++)
+        if (!(out[k] <= max_dist)) out[k] = INFINITY;
+}
+
 void adp_rc_cast(const adp_rc_index *ix, double ox, double oy, double heading,
                  const double *angles, size_t n, double max_dist, double *out) {
+    /* the sweep for a scan; single rays, uneven angles and the cases adp_rc_cast_one
+     * answers without casting (NaN, no shapes, a negative range) take the walk */
+    const int plain = isfinite(ox) && isfinite(oy) && isfinite(heading) && !isnan(max_dist) &&
+                      max_dist >= 0.0 && ix->nx > 0 && ix->ny > 0;
+    if (plain && n >= RC_SWEEP_MIN_RAYS && n <= ((size_t)1 << 26)) {
+        const double step = even_step(angles, n);
+        double *dir = step > 0.0 ? malloc(2 * n * sizeof *dir) : NULL;
+        if (dir != NULL) {
+            cast_sweep(ix, ox, oy, heading, angles, n, step, max_dist, dir, out);
+            free(dir);
+            return;
+        }
+    }
     for (size_t k = 0; k < n; k++) out[k] = adp_rc_cast_one(ix, ox, oy, heading + angles[k], max_dist);
 }

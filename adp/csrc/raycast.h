@@ -42,7 +42,10 @@ void adp_rc_free(adp_rc_index *ix);
 double adp_rc_cast_one(const adp_rc_index *ix, double ox, double oy, double theta,
                        double max_dist);
 
-/* Cast n rays from (ox, oy) at angles heading + angles[i] into out[i] (see adp_rc_cast_one). */
+/* Cast n rays from (ox, oy) at angles heading + angles[i] into out[i]: the values of
+ * adp_rc_cast_one, bit for bit.  A scan (at least 64 evenly spaced angles) is cast by sweeping
+ * the shapes over the beams, each circle tested against the few beams that can meet it, which
+ * costs about a third of walking every ray; other calls walk ray by ray. */
 void adp_rc_cast(const adp_rc_index *ix, double ox, double oy, double heading,
                  const double *angles, size_t n, double max_dist, double *out);
 
