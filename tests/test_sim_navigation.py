@@ -116,12 +116,16 @@ def test_global_path_runs_on_past_the_goal() -> None:
     assert g[1] > 13.5
 
 
-def test_local_goal_equals_its_numpy_twin_on_random_maps() -> None:
+@pytest.mark.parametrize("scatter", [False, True])
+def test_local_goal_equals_its_numpy_twin_on_random_maps(scatter: bool) -> None:
     # The C local goal (adp/csrc/localgoal.c) against adp.planning.reference.sight_goal,
-    # bit for bit: random blocks, random polylines, robots on and beside the path.
+    # bit for bit: random blocks, random polylines, robots on and beside the path.  The C
+    # code reads only the cells near the sight lines, the twin every cell of the window:
+    # `scatter` adds single obstacle cells all over the window, many of them just inside or
+    # outside the C code's box.
     from adp.planning.reference import sight_goal
 
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(8 if scatter else 7)
     checked = pulled_back = 0
     nav = _navigator()
     for case in range(60):
@@ -134,6 +138,10 @@ def test_local_goal_equals_its_numpy_twin_on_random_maps() -> None:
             x0, y0 = nav.path[int(rng.integers(0, k))] + rng.uniform(-1.0, 0.6, 2)
             _block(nav, x0, x0 + rng.uniform(0.05, 0.5), y0, y0 + rng.uniform(0.05, 0.5))
         nav.reach = float(rng.uniform(0.0, 4.0))
+        if scatter:
+            reach = max(nav.settings.lookahead, nav.reach)
+            for x, y in nav.path[0] + rng.uniform(-reach - 1.0, reach + 1.0, (300, 2)):
+                _block(nav, x, x, y, y)
         for _ in range(5):
             i = int(rng.integers(0, k))
             xy = (
@@ -151,4 +159,4 @@ def test_local_goal_equals_its_numpy_twin_on_random_maps() -> None:
             pulled_back += not np.array_equal(got, far)
             checked += 1
     assert checked == 300
-    assert pulled_back > 30, f"the random maps hid the lookahead point only {pulled_back} times"
+    assert pulled_back > (15 if scatter else 30), f"the random maps hid the lookahead point only {pulled_back} times"

@@ -43,11 +43,28 @@ int adp_sight_goal(const double *path, int n, double px, double py, const adp_si
     int pick = nc - 1;
     if (sp->clearance > 0.0) {
         const double R = L + sp->clearance, res = map->res;
-        /* the window [i0, i1) x [j0, j1) of cells, as cell_of(xy -+ R) gives them */
-        const int i0 = cell_clamped(px - R, map->x0, res, 0, map->nx);
-        const int j0 = cell_clamped(py - R, map->y0, res, 0, map->ny);
-        const int i1 = cell_clamped(px + R, map->x0, res, -1, map->nx - 1) + 1;
-        const int j1 = cell_clamped(py + R, map->y0, res, -1, map->ny - 1) + 1;
+        /* Only obstacles within `cap` of a sight line or a candidate can change the pick: a
+         * line's clearance counts against need <= clearance, a candidate's path clearance
+         * only through need = min(clearance, run - tolerance), which is the clearance
+         * whenever run >= clearance + tolerance.  Such obstacles lie in the box around the
+         * robot and the candidates widened by cap, so the window shrinks to that box (a
+         * cell more on every side) where it is smaller: the same pick as the whole window
+         * (tests: against the numpy twin, which reads every cell). */
+        const double cap = sp->clearance + fmax(sp->tolerance, 0.0) + 1e-6 * (1.0 + sp->clearance);
+        double bx0 = px, bx1 = px, by0 = py, by1 = py;
+        for (int k = 0; k < nc; k++) {
+            bx0 = fmin(bx0, cand[2 * k]);
+            bx1 = fmax(bx1, cand[2 * k]);
+            by0 = fmin(by0, cand[2 * k + 1]);
+            by1 = fmax(by1, cand[2 * k + 1]);
+        }
+        const double m = cap + res;
+        /* the window [i0, i1) x [j0, j1) of cells, as cell_of(xy -+ R) gives them, cut to
+         * the box */
+        const int i0 = cell_clamped(fmax(px - R, bx0 - m), map->x0, res, 0, map->nx);
+        const int j0 = cell_clamped(fmax(py - R, by0 - m), map->y0, res, 0, map->ny);
+        const int i1 = cell_clamped(fmin(px + R, bx1 + m), map->x0, res, -1, map->nx - 1) + 1;
+        const int j1 = cell_clamped(fmin(py + R, by1 + m), map->y0, res, -1, map->ny - 1) + 1;
         const double c2 = sp->clearance * sp->clearance;
         for (int k = 0; k < nc; k++) {
             clear[k] = pc[k] = INFINITY;
