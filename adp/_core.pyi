@@ -82,9 +82,12 @@ class ScanGrid:
         angle_increment: float,
         range_min: float,
         range_max: float,
+        reach: float = ...,
     ) -> None:
         """Rebuild from (n,) float64 ranges; ValueError for NaN/inf, an empty scan or bad limits;
-        RuntimeError while a plan reads the grid.  Releases the GIL."""
+        RuntimeError while a plan reads the grid.  Releases the GIL.  The distance field is
+        computed where points within `reach` m of the base (in x and y; default inf: all)
+        fall, extended when a reader needs more (plan, distance_field, collides)."""
     def distance_field(self, out: Buffer) -> None:
         """Copy the (n, n) float64 distance field ([iy, ix], metres) into out."""
     def points(self) -> bytes:
@@ -103,6 +106,9 @@ class ScanGrid:
     def build_ns(self) -> int: ...
     @property
     def built(self) -> bool: ...
+    @property
+    def window(self) -> tuple[int, int]:
+        """(lo, hi): the rows and columns lo..hi where the distance field is computed."""
     @property
     def sensor_pose(self) -> tuple[float, float, float]: ...
 
@@ -143,6 +149,9 @@ class Planner:
         """Copy the last plan's noise, shape (K, *noise_shape(N))."""
     def n_samples(self, n_extra: int) -> int: ...
     def noise_shape(self, N: int) -> tuple[int, int]: ...
+    def reach(self, dt: Buffer, v: float, max_speed: float) -> float:
+        """How far (m, in x and y) from the base a plan with schedule dt from speed v under
+        max_speed reads the scan grid's distance field."""
     @property
     def kind(self) -> str: ...
     @property

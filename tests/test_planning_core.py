@@ -159,3 +159,36 @@ def test_sensor_pose_moves_the_endpoints():
     scan = Scan(ranges=np.array([1.0]), angle_min=0.0, angle_increment=0.01)
     grid = ScanGrid(GridSettings(sensor_x=0.5, sensor_y=-0.25, sensor_yaw=np.pi / 2)).build(scan)
     np.testing.assert_allclose(grid.points(), [[0.5, 0.75]], atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_grid_built_for_a_reach_extends_to_the_whole_field(seed):
+    # build(scan, reach) computes the distance field only in the window where points within
+    # `reach` of the base fall; the readers that may look anywhere (distance_field,
+    # collides) extend it first, to exactly the field of a whole build
+    rng = np.random.default_rng(seed)
+    settings = GridSettings(resolution=[0.05, 0.1][seed % 2], half_extent=4.0)
+    scan = _scan(seed, count=int(rng.integers(3, 25)))
+    whole = ScanGrid(settings).build(scan)
+    full = whole.distance_field()
+    grid = ScanGrid(settings)
+    n = whole.n
+    for reach in (0.0, 0.4, float(rng.uniform(0.5, 3.5)), 10.0, np.inf):
+        grid.build(scan, reach)
+        lo, hi = grid.core.window
+        r = settings.resolution
+        if reach < 3.5:
+            # the cells of [-reach, reach] and one more on either side, no more
+            assert lo == int(np.floor((-reach - grid.origin) / r)) - 1 > 0
+            assert hi == int(np.floor((reach - grid.origin) / r)) + 1 < n - 1
+        else:
+            assert (lo, hi) == (0, n - 1)
+        np.testing.assert_array_equal(grid.distance_field(), full)
+        assert grid.core.window == (0, n - 1)
+    grid.build(scan, 0.4)
+    poses = np.column_stack([rng.uniform(-3.5, 3.5, (300, 2)), rng.uniform(-3, 3, 300)])
+    np.testing.assert_array_equal(grid.collides(poses, 0.3, 0.2), whole.collides(poses, 0.3, 0.2))
+    assert grid.core.window == (0, n - 1)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(ValueError, match="reach"):
+            grid.build(scan, bad)

@@ -194,3 +194,38 @@ def test_checks_per_step_scales_collision_checks():
     assert n1 == 400 * 20 and n3 == 3 * n1
     spaced = make_planner("dwa", collision=CollisionSettings(max_check_spacing=0.02))
     assert spaced.plan(grid, (3, 0), (1.5, 0), DT).counters.collision_checks > n1
+
+
+@pytest.mark.parametrize("kind", KIND_NAMES)
+def test_a_plan_reads_the_field_only_within_its_reach(kind):
+    # A planner builds its own grid with the field only within the plan's reach; the same
+    # plans on a grid built everywhere, and on one built for too short a reach (which the
+    # plan extends), must be identical; and every sample stays within the reach.
+    rng = np.random.default_rng(21)
+    for trial in range(8):
+        scan = circle_scan(random_circles(rng, 15), noise_std=0.002, rng=rng)
+        T = float(rng.uniform(0.5, 4.0))
+        dt = S.ddp(T, 20, 1.7) if trial % 2 else S.uniform(T, int(rng.integers(5, 30)))
+        v0, w0 = float(rng.uniform(0.0, 2.0)), float(rng.uniform(-1.0, 1.0))
+        vmax = float(rng.uniform(0.3, 2.0))
+        goal = tuple(rng.uniform(-3.0, 3.0, 2))
+        own, whole, short = (make_planner(kind, seed=trial) for _ in range(3))
+        full = ScanGrid(own.config.grid).build(scan)
+        clipped = ScanGrid(own.config.grid).build(scan, 0.0)
+        got = [
+            p.plan(g, goal, (v0, w0), dt, max_speed=vmax, return_samples=True)
+            for p, g in ((own, scan), (whole, full), (short, clipped))
+        ]
+        for r in got[1:]:
+            assert (r.v, r.w, r.best_index) == (got[0].v, got[0].w, got[0].best_index)
+            for name in ("best_trajectory", "costs", "samples", "critics"):
+                np.testing.assert_array_equal(getattr(r, name), getattr(got[0], name))
+        reach = own.reach(dt, v0, vmax)
+        assert own._grid is not None
+        lo, hi = own._grid.core.window
+        if reach < own.config.grid.half_extent - 0.2:
+            assert 0 < lo and hi < own._grid.n - 1  # the own grid's field was partial
+        assert clipped.core.window[0] <= lo and clipped.core.window[1] >= hi  # extended
+        xy = np.abs(got[0].samples[:, :, :2]).max()
+        half_diag = np.hypot(own.config.footprint.length, own.config.footprint.width) / 2
+        assert xy <= reach - half_diag + 1e-9

@@ -479,6 +479,8 @@ static PyObject *Planner_plan(PlannerObject *self, PyObject *args, PyObject *kw)
                 }
         }
     }
+    if (adp_grid_cover_for(grid, adp_plan_reach(P, (const double *)dtv.buf, N, a.v0, a.v_max)) < 0)
+        goto done;
     adp_plan_in in = {grid->g.built ? &grid->g : NULL, a.gx, a.gy, a.v0, a.w0, a.prev_v, a.prev_w, a.v_max,
                       (const double *)dtv.buf, N, nv.buf, ev.buf, M};
     adp_plan_out out;
@@ -568,6 +570,19 @@ static PyObject *Planner_n_samples(PlannerObject *self, PyObject *arg) {
     return PyLong_FromLong(adp_planner_n_samples(self->p, (int)m));
 }
 
+static PyObject *Planner_reach(PlannerObject *self, PyObject *args) {
+    if (self->p == NULL) return PyErr_Format(PyExc_RuntimeError, "Planner was not initialised");
+    PyObject *dtobj;
+    double v0, vmax;
+    if (!PyArg_ParseTuple(args, "Odd:reach", &dtobj, &v0, &vmax)) return NULL;
+    if (adp_finite_arg(v0, "v") < 0 || adp_finite_arg(vmax, "max_speed") < 0) return NULL;
+    Py_buffer dtv;
+    if (get_dt(dtobj, &dtv) < 0) return NULL;
+    const double r = adp_plan_reach(self->p, (const double *)dtv.buf, (int)dtv.shape[0], v0, vmax);
+    PyBuffer_Release(&dtv);
+    return PyFloat_FromDouble(r);
+}
+
 static PyObject *Planner_noise_shape(PlannerObject *self, PyObject *arg) {
     if (self->p == NULL) return PyErr_Format(PyExc_RuntimeError, "Planner was not initialised");
     long N = PyLong_AsLong(arg);
@@ -607,6 +622,8 @@ static PyMethodDef Planner_methods[] = {
     {"last_noise", (PyCFunction)Planner_last_noise, METH_O, "last_noise(out): copy the noise of the last plan"},
     {"n_samples", (PyCFunction)Planner_n_samples, METH_O, "n_samples(n_extra) -> samples one plan draws"},
     {"noise_shape", (PyCFunction)Planner_noise_shape, METH_O, "noise_shape(N) -> (rows, cols) per sample"},
+    {"reach", (PyCFunction)Planner_reach, METH_VARARGS,
+     "reach(dt, v, max_speed) -> how far (m, in x and y) from the base a plan reads the scan grid"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -700,6 +717,7 @@ static PyObject *py_evaluate(PyObject *self, PyObject *args, PyObject *kw) {
         adp_buf_get(costobj, "costs", &costv, ADP_F64, 1, kshape, 1) < 0 ||
         adp_buf_get(hitobj, "hit_times", &hv, ADP_F64, 1, kshape, 1) < 0)
         goto done;
+    if (adp_grid_cover_for(grid, INFINITY) < 0) goto done;
     adp_plan_in in = {&grid->g, a.gx, a.gy, a.v0, a.w0, a.prev_v, a.prev_w, a.v_max,
                       (const double *)dtv.buf, (int)N, NULL, NULL, 0};
     adp_eval_ctx ctx;

@@ -76,12 +76,14 @@ static int grid_ready(ScanGridObject *self) {
 }
 
 static PyObject *ScanGrid_build(ScanGridObject *self, PyObject *args, PyObject *kw) {
-    static char *kwlist[] = {"ranges", "angle_min", "angle_increment", "range_min", "range_max", NULL};
+    static char *kwlist[] = {"ranges", "angle_min", "angle_increment", "range_min", "range_max", "reach", NULL};
     PyObject *ranges;
-    double amin, ainc, rmin, rmax;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "Odddd:build", kwlist, &ranges, &amin, &ainc, &rmin, &rmax))
+    double amin, ainc, rmin, rmax, reach = INFINITY;
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "Odddd|d:build", kwlist, &ranges, &amin, &ainc, &rmin,
+                                     &rmax, &reach))
         return NULL;
     if (grid_ready(self) < 0) return NULL;
+    if (!(reach >= 0.0)) return adp_raise(PyExc_ValueError, "reach must be >= 0 (m) or inf, got %g", reach);
     if (adp_finite_arg(amin, "angle_min") < 0 || adp_finite_arg(ainc, "angle_increment") < 0 ||
         adp_finite_arg(rmin, "range_min") < 0 || adp_finite_arg(rmax, "range_max") < 0)
         return NULL;
@@ -113,7 +115,7 @@ static PyObject *ScanGrid_build(ScanGridObject *self, PyObject *args, PyObject *
     int rc;
     self->readers++; /* also keeps a concurrent build out */
     Py_BEGIN_ALLOW_THREADS
-    rc = adp_grid_build(&self->g, (const double *)v.buf, (int)n, amin, ainc, rmin, rmax, &e);
+    rc = adp_grid_build(&self->g, (const double *)v.buf, (int)n, amin, ainc, rmin, rmax, reach, &e);
     Py_END_ALLOW_THREADS
     self->readers--;
     PyBuffer_Release(&v);
@@ -121,8 +123,20 @@ static PyObject *ScanGrid_build(ScanGridObject *self, PyObject *args, PyObject *
     Py_RETURN_NONE;
 }
 
+int adp_grid_cover_for(ScanGridObject *self, double reach) {
+    if (adp_grid_covers(&self->g, reach)) return 0;
+    if (self->readers > 0) {
+        PyErr_Format(PyExc_RuntimeError,
+                     "the scan grid's distance field must be extended to %g m while a plan reads it; "
+                     "build it with a reach that covers every reader", reach);
+        return -1;
+    }
+    adp_grid_cover(&self->g, reach);
+    return 0;
+}
+
 static PyObject *ScanGrid_distance_field(ScanGridObject *self, PyObject *out) {
-    if (grid_ready(self) < 0) return NULL;
+    if (grid_ready(self) < 0 || adp_grid_cover_for(self, INFINITY) < 0) return NULL;
     Py_ssize_t shape[2] = {self->g.n, self->g.n};
     Py_buffer v;
     if (adp_buf_get(out, "out", &v, ADP_F64, 2, shape, 1) < 0) return NULL;
@@ -144,7 +158,7 @@ static PyObject *ScanGrid_collides(ScanGridObject *self, PyObject *args, PyObjec
     double hx, hy;
     if (!PyArg_ParseTupleAndKeywords(args, kw, "OddO:collides", kwlist, &poses, &hx, &hy, &out))
         return NULL;
-    if (grid_ready(self) < 0) return NULL;
+    if (grid_ready(self) < 0 || adp_grid_cover_for(self, INFINITY) < 0) return NULL;
     if (!(isfinite(hx) && hx > 0 && isfinite(hy) && hy > 0)) {
         return adp_raise(PyExc_ValueError, "half_length and half_width must be finite and > 0, got %g, %g", hx, hy);
     }
@@ -195,6 +209,10 @@ static PyObject *ScanGrid_get_build_ns(ScanGridObject *self, void *c) {
     (void)c;
     return PyLong_FromLong(self->g.build_ns);
 }
+static PyObject *ScanGrid_get_window(ScanGridObject *self, void *c) {
+    (void)c;
+    return Py_BuildValue("(ii)", self->g.win_lo, self->g.win_hi);
+}
 static PyObject *ScanGrid_get_built(ScanGridObject *self, void *c) {
     (void)c;
     return PyBool_FromLong(self->ready && self->g.built);
@@ -211,6 +229,8 @@ static PyGetSetDef ScanGrid_getset[] = {
     {"n_points", (getter)ScanGrid_get_npts, NULL, "scan endpoints inside the grid", NULL},
     {"build_ns", (getter)ScanGrid_get_build_ns, NULL, "duration of the last build (ns)", NULL},
     {"built", (getter)ScanGrid_get_built, NULL, "whether build() has run", NULL},
+    {"window", (getter)ScanGrid_get_window, NULL,
+     "(lo, hi): the rows and columns lo..hi where the distance field is computed", NULL},
     {"sensor_pose", (getter)ScanGrid_get_sensor, NULL, "(x, y, yaw) of the laser on the robot", NULL},
     {NULL, NULL, NULL, NULL, NULL},
 };

@@ -257,6 +257,17 @@ void adp_savgol(double *U, int N, int window, int order) {
     memcpy(U, out, (size_t)N * 2 * sizeof(double));
 }
 
+double adp_plan_reach(const adp_planner *P, const double *dt, int N, double v0, double v_max) {
+    const adp_planner_settings *s = &P->s;
+    double T = 0.0;
+    for (int i = 0; i < N; i++) T += dt[i];
+    const double vb = fmax(fabs(v0), fmax(fabs(v_max), fabs(s->lim.v_min)));
+    const adp_box box =
+        adp_box_make(0.5 * s->fp_length + s->fp_inflation, 0.5 * s->fp_width + s->fp_inflation);
+    /* the relative margin covers the rounding of the sums along a rollout */
+    return vb * T * (1.0 + 1e-9) + box.half_diag + 1e-9;
+}
+
 int adp_planner_plan(adp_planner *P, const adp_plan_in *in, adp_plan_out *out, adp_err *err) {
     memset(out, 0, sizeof *out);
     out->best = -1;

@@ -110,6 +110,12 @@ adp_planner *adp_planner_new(adp_planner_kind kind, const adp_planner_settings *
 void adp_planner_free(adp_planner *P);
 /* Reseed and forget the warm start and the previous command. */
 void adp_planner_reset(adp_planner *P, uint64_t seed);
+/* How far (m, in x and in y) from the base any point a plan with schedule dt[0..N) from
+ * speed v0 under max speed v_max reads the distance field: the travel at the largest speed
+ * a rollout can have (max |v0|, v_max, |v_min|: the velocity only moves toward a command
+ * within the limits) over the horizon, plus the footprint's half-diagonal. */
+double adp_plan_reach(const adp_planner *P, const double *dt, int N, double v0, double v_max);
+
 int adp_planner_plan(adp_planner *P, const adp_plan_in *in, adp_plan_out *out, adp_err *err);
 /* Number of samples a plan with n_extra extra samples draws. */
 int adp_planner_n_samples(const adp_planner *P, int n_extra);

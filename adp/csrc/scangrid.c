@@ -53,7 +53,8 @@ int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     g->iwork = malloc((size_t)(n + 1) * sizeof *g->iwork);
     g->cols = malloc((size_t)n * sizeof *g->cols);
     g->inv2 = malloc((size_t)(n + 1) * sizeof *g->inv2);
-    if (!g->dist || !g->cell_start || !g->work || !g->iwork || !g->cols || !g->inv2) {
+    g->span = malloc((size_t)2 * n * sizeof *g->span);
+    if (!g->dist || !g->cell_start || !g->work || !g->iwork || !g->cols || !g->inv2 || !g->span) {
         adp_grid_free(g);
         return adp_fail(err, "out of memory for a %d x %d grid", n, n);
     }
@@ -61,6 +62,8 @@ int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     for (int k = 1; k <= n; k++) g->inv2[k] = 1.0 / (2.0 * k);
     for (size_t i = 0; i < nn; i++) g->dist[i] = ADP_FAR;
     memset(g->cell_start, 0, (nn + 1) * sizeof *g->cell_start);
+    g->win_lo = 0;
+    g->win_hi = n - 1;
     return 0;
 }
 
@@ -75,6 +78,7 @@ void adp_grid_free(adp_grid *g) {
     free(g->occ);
     free(g->trig);
     free(g->inv2);
+    free(g->span);
     memset(g, 0, sizeof *g);
 }
 
@@ -83,11 +87,12 @@ void adp_grid_free(adp_grid *g) {
  * cols[1] < ... (the columns that hold an endpoint: the others carry f = BIG^2, which no
  * finite parabola ever loses to, so leaving them out changes no value).  work needs 3n+1
  * doubles, v n+1 ints, inv2
- * holds 1/(2k); the row ends up holding the distances, sqrt(out) * res: the parabola intersections are only compared with each other and with the
+ * holds 1/(2k); columns q0..q1 of the row end up holding the distances, sqrt(out) * res (the
+ * others are left as scratch): the parabola intersections are only compared with each other and with the
  * integer q, and at an exact tie both parabolas give the same value, so multiplying by the
  * reciprocal instead of dividing leaves the (integer-valued) result exact. */
 static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v,
-                 const double *inv2, double res) {
+                 const double *inv2, double res, int q0, int q1) {
     double *z = work, *d = work + n + 1, *g = work + 2 * n + 1;
     /* g[p] = f[p] + p^2, the parabola offsets (exact: integers below 2^53) */
     for (int t = 0; t < nc; t++) g[cols[t]] = f[cols[t]] + (double)cols[t] * cols[t];
@@ -111,11 +116,13 @@ static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v
         z[k + 1] = INFINITY;
     }
     /* q takes the first parabola k with q <= z[k+1]: parabola k covers the integers up to
-     * floor(z[k+1]) not covered before, a branch-free run per parabola */
-    int qa = 0;
-    for (int j = 0; j <= k && qa < n; j++) {
+     * floor(z[k+1]) not covered before, a branch-free run per parabola; only q0..q1 are
+     * written (parabolas ending before q0 cover nothing there) */
+    int qa = q0;
+    for (int j = 0; j <= k && qa <= q1; j++) {
         const double zb = z[j + 1];
-        const int qb = zb >= (double)(n - 1) ? n - 1 : (zb < 0.0 ? -1 : (int)zb);
+        int qb = zb >= (double)(n - 1) ? n - 1 : (zb < 0.0 ? -1 : (int)zb);
+        if (qb > q1) qb = q1;
         const int p = v[j];
         const double fp = f[p];
         for (int q = qa; q <= qb; q++) {
@@ -124,11 +131,114 @@ static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v
         }
         if (qb + 1 > qa) qa = qb + 1;
     }
-    for (int q = 0; q < n; q++) f[q] = sqrt(d[q]) * res;
+    for (int q = q0; q <= q1; q++) f[q] = sqrt(d[q]) * res;
+}
+
+/* The cells a query point within `reach` metres of the base in x and in y can fall in:
+ * indices lo..hi along both axes, a cell of margin on either side against rounding; all of
+ * them for a reach that is not below the grid's half-extent (and for NaN). */
+static void reach_span(const adp_grid *g, double reach, int *lo, int *hi) {
+    *lo = 0;
+    *hi = g->n - 1;
+    if (!(reach < 0.5 * g->n * g->set.resolution)) return;
+    const double r = reach > 0.0 ? reach : 0.0;
+    const int a = (int)floor((-r - g->origin) * g->inv_res) - 1;
+    const int b = (int)floor((r - g->origin) * g->inv_res) + 1;
+    if (a > 0) *lo = a;
+    if (b < g->n - 1) *hi = b;
+}
+
+/* Exact squared Euclidean distance transform in cell units of the occupied cells
+ * (g->occ[0..nocc), ascending), square-rooted and scaled, into the window of rows and columns
+ * lo..hi of g->dist: first the distance to the nearest occupied cell of the same column, by
+ * two sweeps over the window's rows (row-major, so they vectorise) started from the nearest
+ * occupied rows above and below the window, then the 1-D parabola transform along every
+ * window row over the parabolas of all columns.  The window's values are those of the whole
+ * transform (every step works on exact integers, and dt1d's output range does not change
+ * which parabola covers a cell); cells outside it are left as they were.  "No obstacle in
+ * the column" must stay finite for the parabola intersections: BIG exceeds any true value. */
+static void field(adp_grid *g, int lo, int hi) {
+    const int n = g->n;
+    const size_t nn = (size_t)n * n;
+    double *D = g->dist;
+    g->win_lo = lo;
+    g->win_hi = hi;
+    if (g->npts == 0) {
+        for (size_t c = 0; c < nn; c++) D[c] = ADP_FAR;
+        g->win_lo = 0;
+        g->win_hi = n - 1;
+        return;
+    }
+    const int *occ = g->occ, nocc = g->nocc;
+    const double BIG = 2.0 * n + 2.0;
+    /* per column: the last occupied row above the window and the first below it (-1: none) */
+    int *above = g->span, *below = g->span + n;
+    for (int ix = 0; ix < n; ix++) above[ix] = below[ix] = -1;
+    for (int t = 0; t < nocc; t++) {
+        const int iy = occ[t] / n, ix = occ[t] % n;
+        if (iy < lo) above[ix] = iy;
+        else if (iy > hi && below[ix] < 0) below[ix] = iy;
+    }
+    /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
+    int t = 0;
+    while (t < nocc && occ[t] < lo * n) t++;
+    for (int iy = lo; iy <= hi; iy++) {
+        double *row = D + (size_t)iy * n;
+        if (iy == lo) {
+            for (int ix = 0; ix < n; ix++) {
+                const double up = above[ix] >= 0 ? (double)(lo - above[ix]) : BIG;
+                row[ix] = up < BIG ? up : BIG;
+            }
+        } else {
+            const double *up_row = row - n;
+            for (int ix = 0; ix < n; ix++) {
+                double up = up_row[ix] + 1.0;
+                row[ix] = up < BIG ? up : BIG;
+            }
+        }
+        const int end = (iy + 1) * n;
+        for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
+    }
+    /* Upward sweep, from the window's last row to its first, each row then finished while it
+     * is in cache: squared, transformed along the row, square-rooted and scaled.  `prev`
+     * keeps row iy + 1 as the sweep left it (cell units, not squared); below the window it
+     * is the distance to the first occupied row below. */
+    double *prev = g->work + 3 * n + 2;
+    for (int ix = 0; ix < n; ix++) prev[ix] = below[ix] >= 0 ? (double)(below[ix] - hi - 1) : BIG;
+    const double res = g->set.resolution;
+    for (int iy = hi; iy >= lo; iy--) {
+        double *row = D + (size_t)iy * n;
+        if (iy < n - 1) {
+            for (int ix = 0; ix < n; ix++) {
+                double dn = prev[ix] + 1.0, r = row[ix];
+                row[ix] = dn < r ? dn : r;
+            }
+        }
+        memcpy(prev, row, (size_t)n * sizeof *prev);
+        for (int ix = 0; ix < n; ix++) row[ix] = row[ix] * row[ix];
+        dt1d(row, n, g->cols, g->ncols, g->work, g->iwork, g->inv2, res, lo, hi);
+    }
+}
+
+int adp_grid_covers(const adp_grid *g, double reach) {
+    int lo, hi;
+    reach_span(g, reach, &lo, &hi);
+    return g->win_lo <= lo && hi <= g->win_hi;
+}
+
+int adp_grid_cover(adp_grid *g, double reach) {
+    int lo, hi;
+    reach_span(g, reach, &lo, &hi);
+    if (g->win_lo <= lo && hi <= g->win_hi) return 0;
+    const long t0 = adp_now_ns();
+    field(g, lo < g->win_lo ? lo : g->win_lo, hi > g->win_hi ? hi : g->win_hi);
+    g->build_ns += adp_now_ns() - t0;
+    return 1;
 }
 
 int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle_min,
-                   double angle_increment, double range_min, double range_max, adp_err *err) {
+                   double angle_increment, double range_min, double range_max, double reach,
+                   adp_err *err) {
     long t0 = adp_now_ns();
     if (n_ranges > g->max_pts) {
         double *p = realloc(g->pts, (size_t)4 * n_ranges * sizeof *p);
@@ -209,49 +319,11 @@ int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle
     for (int j = 0; j < nocc; j++) cols[occ[j] % n] = 1;
     for (int ix = 0; ix < n; ix++)
         if (cols[ix]) cols[ncols++] = ix;
-    /* Exact squared Euclidean distance transform in cell units: first the distance to the
-     * nearest occupied cell of the same column, by two sweeps over the rows (row-major, so
-     * they vectorise), then the 1-D parabola transform along every row.  "No obstacle in the
-     * column" must stay finite for the parabola intersections: BIG exceeds any true value. */
-    const double BIG = 2.0 * n + 2.0;
-    double *D = g->dist;
-    if (g->npts == 0) {
-        for (size_t c = 0; c < nn; c++) D[c] = ADP_FAR;
-    } else {
-        /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
-        int t = 0;
-        for (int iy = 0; iy < n; iy++) {
-            double *row = D + (size_t)iy * n;
-            if (iy == 0) {
-                for (int ix = 0; ix < n; ix++) row[ix] = BIG;
-            } else {
-                const double *above = row - n;
-                for (int ix = 0; ix < n; ix++) {
-                    double up = above[ix] + 1.0;
-                    row[ix] = up < BIG ? up : BIG;
-                }
-            }
-            const int end = (iy + 1) * n;
-            for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
-        }
-        /* Upward sweep, from the last row to the first, each row then finished while it is
-         * in cache: squared, transformed along the row, square-rooted and scaled.  `prev`
-         * keeps row iy + 1 as the sweep left it (cell units, not squared). */
-        double *prev = g->work + 3 * n + 2;
-        const double res = g->set.resolution;
-        for (int iy = n - 1; iy >= 0; iy--) {
-            double *row = D + (size_t)iy * n;
-            if (iy < n - 1) {
-                for (int ix = 0; ix < n; ix++) {
-                    double dn = prev[ix] + 1.0, r = row[ix];
-                    row[ix] = dn < r ? dn : r;
-                }
-            }
-            memcpy(prev, row, (size_t)n * sizeof *prev);
-            for (int ix = 0; ix < n; ix++) row[ix] = row[ix] * row[ix];
-            dt1d(row, n, cols, ncols, g->work, g->iwork, g->inv2, res);
-        }
-    }
+    g->nocc = nocc;
+    g->ncols = ncols;
+    int lo, hi;
+    reach_span(g, reach, &lo, &hi);
+    field(g, lo, hi);
     g->built = 1;
     g->build_ns = adp_now_ns() - t0;
     return 0;

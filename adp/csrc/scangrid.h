@@ -34,8 +34,12 @@ typedef struct {
     int max_pts;
     double *work;    /* scratch for the distance transform */
     int *iwork;
-    int *cols;       /* n scratch: the columns that hold an endpoint */
-    int *occ;        /* max_pts scratch: the occupied cells, ascending */
+    int *cols;       /* n: the columns that hold an endpoint (the first ncols) */
+    int ncols;
+    int *occ;        /* 3*max_pts: the occupied cells, ascending (the first nocc), scratch */
+    int nocc;
+    int *span;       /* 2n scratch of the distance transform */
+    int win_lo, win_hi; /* dist holds the distance field in rows and columns win_lo..win_hi */
     double *trig;    /* 2*max_pts: cos, sin of each beam of the layout below */
     int trig_n;      /* beams in the table (0: none) */
     double trig_amin, trig_ainc;
@@ -91,9 +95,20 @@ static inline adp_box adp_box_make(double hx, double hy) {
 
 int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err);
 void adp_grid_free(adp_grid *g);
-/* Rebuild from one scan; ranges outside [range_min, range_max] are dropped. */
+/* Rebuild from one scan; ranges outside [range_min, range_max] are dropped.  The endpoints
+ * are bucketed over the whole grid, the distance field is computed only where a query point
+ * within `reach` metres of the base (in x and in y) can fall (INFINITY: everywhere); its
+ * values there are those of the whole field, bit for bit. */
 int adp_grid_build(adp_grid *g, const double *ranges, int n_ranges, double angle_min,
-                   double angle_increment, double range_min, double range_max, adp_err *err);
+                   double angle_increment, double range_min, double range_max, double reach,
+                   adp_err *err);
+
+/* Extend the distance field to cover `reach` (INFINITY: the whole grid) when the last build
+ * or cover did not; returns 1 if it computed, 0 if nothing was missing.  Whoever reads
+ * g->dist (adp_grid_dist, the footprint check) must have covered the points it reads. */
+int adp_grid_cover(adp_grid *g, double reach);
+/* 1 if the distance field already covers `reach`. */
+int adp_grid_covers(const adp_grid *g, double reach);
 
 /* Cell index of a point or -1 outside the grid. */
 static inline long adp_grid_cell(const adp_grid *g, double x, double y) {
@@ -102,7 +117,8 @@ static inline long adp_grid_cell(const adp_grid *g, double x, double y) {
     return (long)fy * g->n + (long)fx;
 }
 
-/* Distance-field value at the cell of (x, y); ADP_FAR outside the grid. */
+/* Distance-field value at the cell of (x, y); ADP_FAR outside the grid.  (x, y) must lie in
+ * the covered window (adp_grid_cover). */
 static inline double adp_grid_dist(const adp_grid *g, double x, double y) {
     long c = adp_grid_cell(g, x, y);
     return c < 0 ? ADP_FAR : g->dist[c];

@@ -9,6 +9,7 @@ one planner object must not be used by two threads at once (the core raises Runt
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
@@ -133,15 +134,24 @@ class Planner:
         self.core.last_noise(out)
         return out
 
-    def grid_for(self, scan: Scan | ScanGrid) -> tuple[ScanGrid, int]:
+    def grid_for(self, scan: Scan | ScanGrid, reach: float = math.inf) -> tuple[ScanGrid, int]:
+        """The grid a plan reads: a prebuilt ScanGrid as it is, a Scan built into this
+        planner's own grid with its distance field where points within `reach` fall."""
         if isinstance(scan, ScanGrid):
             return scan, 0
         if not isinstance(scan, Scan):
             raise TypeError(f"scan must be a Scan or a ScanGrid, got {type(scan).__name__}")
         if self._grid is None:
             self._grid = ScanGrid(self.config.grid)
-        self._grid.build(scan)
+        self._grid.build(scan, reach)
         return self._grid, self._grid.build_ns
+
+    def reach(self, dts: np.ndarray, v: float, max_speed: float | None = None) -> float:
+        """How far (m, in x and in y) from the base a plan with schedule dts from speed v
+        reads the scan grid (the largest rollout speed times the horizon, plus the
+        footprint's half-diagonal)."""
+        vmax = self.config.limits.v_max if max_speed is None else float(max_speed)
+        return float(self.core.reach(_dts(dts), float(v), vmax))
 
     def plan(
         self,
@@ -166,12 +176,13 @@ class Planner:
         noise: inject the noise instead of drawing it (shape noise_shape(N, n_extra)).
         extra: DDP only, (M, 4) extra samples (v, w, sigma_v, sigma_w), M <= max_extra.
         """
-        grid, build_ns = self.grid_for(scan)
         gx, gy = _pair(goal, "goal")
         v0, w0 = _pair(state, "state")
         pv, pw = (v0, w0) if prev_cmd is None else _pair(prev_cmd, "prev_cmd")
         vmax = self.config.limits.v_max if max_speed is None else float(max_speed)
         dt = _dts(dts)
+        reach = self.core.reach(dt, v0, vmax) if isinstance(scan, Scan) else math.inf
+        grid, build_ns = self.grid_for(scan, reach)
         N = len(dt)
         n_extra = 0 if extra is None else len(extra)
         K = int(self.core.n_samples(n_extra))

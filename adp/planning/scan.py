@@ -6,6 +6,7 @@ computes a Euclidean distance field, once per scan; every planner then reads the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +44,13 @@ class ScanGrid:
         self.settings = settings or GridSettings()
         self.core = _core.ScanGrid(grid_dict(self.settings))
 
-    def build(self, scan: Scan) -> ScanGrid:
-        """Rebuild from a scan (ValueError on NaN/inf or empty ranges); returns self."""
+    def build(self, scan: Scan, reach: float = math.inf) -> ScanGrid:
+        """Rebuild from a scan (ValueError on NaN/inf or empty ranges); returns self.
+
+        reach: the distance field is computed only where points within this many metres of
+        the base (in x and in y) fall, the rest when a reader needs it (a plan with a longer
+        reach, distance_field(), collides()): a planner builds its own grid with the reach
+        of the plan (Planner.reach), default everywhere."""
         ranges = scan.ranges
         if not isinstance(ranges, np.ndarray):
             raise TypeError(
@@ -56,6 +62,7 @@ class ScanGrid:
             float(scan.angle_increment),
             float(scan.range_min),
             float(scan.range_max),
+            float(reach),
         )
         return self
 
