@@ -1,7 +1,8 @@
 """The simulated laser (Hokuyo UST-10 as BARN simulates it) and a numpy twin of the C ray caster.
 
 Rays are cast exactly against the world's cylinder circles in the laser plane by
-adp._core.RayIndex (C, uniform-grid traversal).  Conventions of a scan:
+adp._core.RayIndex (C: a scan sweeps the circles over the beams; single rays walk a uniform
+grid; both give the same distances).  Conventions of a scan:
 
 - beam i points at heading + ANGLES[i], 720 beams from -2.35619 to +2.35619 rad inclusive;
 - a beam that meets nothing within RANGE_MAX reads exactly RANGE_MAX (no noise is added);
