@@ -191,6 +191,7 @@ def test_scan_sweep_gives_the_walks_values_bit_for_bit(
     poses = [tuple(rng.uniform(-1.2 * half, 1.2 * half, 2)) + (rng.uniform(-9.0, 9.0),)
              for _ in range(12)]  # fmt: skip
     poses += [(centres[0, 0] + 0.3 * r, centres[0, 1], 0.5), (-3.0 * half, 0.0, 0.1)]
+    poses += [(0.1, 0.2, 9.9e5), (0.1, 0.2, -3.0e7)]  # large headings (the latter walks)
     for fan in fans:
         for x, y, h in poses:
             for rmax in (0.5 * half, RANGE_MAX, math.inf):

@@ -415,9 +415,10 @@ static void cast_sweep(const adp_rc_index *ix, double ox, double oy, double head
 
 void adp_rc_cast(const adp_rc_index *ix, double ox, double oy, double heading,
                  const double *angles, size_t n, double max_dist, double *out) {
-    /* the sweep for a scan; single rays, uneven angles and the cases adp_rc_cast_one
-     * answers without casting (NaN, no shapes, a negative range) take the walk */
-    const int plain = isfinite(ox) && isfinite(oy) && isfinite(heading) && !isnan(max_dist) &&
+    /* the sweep for a scan; single rays, uneven angles, the cases adp_rc_cast_one answers
+     * without casting (NaN, no shapes, a negative range) and headings so large that the
+     * rounding of heading + angle nears the sweep's margin take the walk */
+    const int plain = isfinite(ox) && isfinite(oy) && fabs(heading) <= 1e6 && !isnan(max_dist) &&
                       max_dist >= 0.0 && ix->nx > 0 && ix->ny > 0;
     if (plain && n >= RC_SWEEP_MIN_RAYS && n <= ((size_t)1 << 26)) {
         const double step = even_step(angles, n);
