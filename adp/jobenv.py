@@ -133,9 +133,9 @@ def settle_heap() -> None:
     """Collect once, then exempt every object alive now from the cyclic garbage collector.
 
     For a process that has built what it keeps for its life (imports, environment, policy)
-    and now runs episodes: otherwise every full collection re-traverses those ~200,000
-    objects (torch's, mostly), about 37 ms each, several times a minute (measured by
-    benchmarks/sim_bench.py).  Objects made later are collected as usual; those alive now
+    and now runs episodes: otherwise every full collection re-traverses those objects (some
+    200,000 in an eval worker, torch's mostly), tens of milliseconds each, a few times a
+    minute of episodes.  Objects made later are collected as usual; those alive now
     are never freed by the collector, only by reference counting, so call it once, after the
     setup, not per episode."""
     gc.collect()
