@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import platform
 import statistics
 import tempfile
@@ -35,6 +34,8 @@ import time
 import urllib.request
 from datetime import UTC, datetime
 from pathlib import Path
+
+from bench_io import write_result
 
 from adp.dashboard.server import BackgroundServer
 from adp.dashboard.state import RunView
@@ -200,8 +201,7 @@ def run(args: argparse.Namespace, path: Path) -> int:
     for p, v in r["endpoints_ms"].items():
         print(f"  {p:38s} {v:8.2f} ms")
     if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=1) + "\n")
+        write_result(args.json, out)
     return 0
 
 

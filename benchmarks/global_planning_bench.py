@@ -22,13 +22,13 @@ Usage: python benchmarks/global_planning_bench.py [--world I] [--json PATH]
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
+from bench_io import write_result
 
 from adp.methods import make_controller
 from adp.planning.global_planner import MapSettings, OccupancyMap
@@ -148,8 +148,7 @@ def main() -> None:
         f"{result_doc['local_goal_numpy_ms']:.3f} ms ({result_doc['local_goal_speedup']:.1f}x)"
     )
     print(f"{len(map_t)} poses on world {args.world} of {d}; {failed} replans found no path")
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(result_doc, indent=2) + "\n")
+    write_result(args.json, result_doc, indent=2)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_io import write_result
+
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "debug.yaml"
 TIMEOUT_S = 600.0
@@ -98,9 +100,7 @@ def main() -> int:
         f"median: first checkpoint {med['first_checkpoint_s']:.1f} s, first trained checkpoint "
         f"{med['first_trained_checkpoint_s']:.1f} s, clean stop {med['stop_s']:.1f} s"
     )
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_result(args.json, out)
     return 0
 
 

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from bench_io import write_result
 
 from adp.planning import reference as ref
 from adp.planning import schedules
@@ -580,9 +581,8 @@ def main(argv: list[str] | None = None) -> int:
         "scaling": sc,
         "targets": targets,
     }  # fmt: skip
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json} and {args.png}")
+    write_result(args.json, out)
+    print(f"wrote {args.png}")
     return 0
 
 

@@ -12,7 +12,6 @@ stepSimulation per step at several rates, and the Jackal's (v, w) step responses
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import statistics
@@ -22,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+from bench_io import write_result
 
 from adp._core import RayIndex
 from adp.sim import Simulation, world
@@ -245,11 +245,8 @@ def main() -> None:
     for k, t in tracking.items():
         parts = [f"{n}={t[n]:.3f}" for n in sorted(t) if "rise" in n or "err" in n]
         print(f"  {k:22s} " + "  ".join(parts))
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.json.with_suffix(".tmp")
-    tmp.write_text(json.dumps(res, indent=2) + "\n")
-    tmp.replace(args.json)
-    print(f"\nwrote {args.json}")
+    print()
+    write_result(args.json, res, indent=2)
 
 
 if __name__ == "__main__":

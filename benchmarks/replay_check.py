@@ -12,10 +12,11 @@ methods only (a policy run would need its checkpoint).  Output: ``results/bench/
 from __future__ import annotations
 
 import argparse
-import json
 import random
 import sys
 from pathlib import Path
+
+from bench_io import write_result
 
 from adp.envs.nav_env import ADPNavEnv
 from adp.evaluation.episode import PolicySource, make_env, policy_source, run_episode
@@ -80,9 +81,7 @@ def main() -> int:
     }
     print(f"replayed {len(sample)} runs of {args.results.name}: {out['identical']} identical, "
           f"{len(differ)} differ")  # fmt: skip
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_result(args.json, out)
     return 1 if differ else 0
 
 

@@ -30,7 +30,6 @@ from one_core import pin_one_core  # first: one thread in numpy and torch
 # isort: split
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -41,6 +40,7 @@ from typing import Any
 
 import numpy as np
 import pybullet as p
+from bench_io import write_result
 
 from adp.config.schema import EnvConfig
 from adp.evaluation.episode import (
@@ -325,9 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         "target_met": s["rtf_median_of_passes"] >= TARGET_RTF,
         "episodes": r["episodes"],
     }
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_result(args.json, out)
     return 0
 
 

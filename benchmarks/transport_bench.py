@@ -35,6 +35,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from bench_io import write_result
 
 from adp.transport import read_episode
 from adp.transport.synthetic import SyntheticEpisode, synthetic_episode, write_synthetic
@@ -376,9 +377,7 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
         "verdict": verdict,
     }
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.json}")
+    write_result(args.json, out)
     return 0
 
 
