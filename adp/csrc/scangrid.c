@@ -227,9 +227,9 @@ int adp_grid_covers(const adp_grid *g, double reach) {
 }
 
 int adp_grid_cover(adp_grid *g, double reach) {
+    if (adp_grid_covers(g, reach)) return 0;
     int lo, hi;
     reach_span(g, reach, &lo, &hi);
-    if (g->win_lo <= lo && hi <= g->win_hi) return 0;
     const long t0 = adp_now_ns();
     field(g, lo < g->win_lo ? lo : g->win_lo, hi > g->win_hi ? hi : g->win_hi);
     g->build_ns += adp_now_ns() - t0;
