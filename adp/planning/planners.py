@@ -9,7 +9,6 @@ one planner object must not be used by two threads at once (the core raises Runt
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, ClassVar
@@ -134,17 +133,19 @@ class Planner:
         self.core.last_noise(out)
         return out
 
-    def grid_for(self, scan: Scan | ScanGrid, reach: float = math.inf) -> tuple[ScanGrid, int]:
-        """The grid a plan reads: a prebuilt ScanGrid as it is, a Scan built into this
-        planner's own grid with its distance field where points within `reach` fall."""
+    def grid_for(self, scan: Scan | ScanGrid) -> tuple[ScanGrid, bool]:
+        """The grid a plan reads, and whether it is this planner's own: a prebuilt ScanGrid
+        as it is, a Scan built into the own grid with no distance field yet beyond the base
+        (reach 0): the plan extends the field to what it reads (Planner.reach), once its
+        arguments are checked."""
         if isinstance(scan, ScanGrid):
-            return scan, 0
+            return scan, False
         if not isinstance(scan, Scan):
             raise TypeError(f"scan must be a Scan or a ScanGrid, got {type(scan).__name__}")
         if self._grid is None:
             self._grid = ScanGrid(self.config.grid)
-        self._grid.build(scan, reach)
-        return self._grid, self._grid.build_ns
+        self._grid.build(scan, 0.0)
+        return self._grid, True
 
     def reach(self, dts: np.ndarray, v: float, max_speed: float | None = None) -> float:
         """How far (m, in x and in y) from the base a plan with schedule dts from speed v
@@ -181,8 +182,7 @@ class Planner:
         pv, pw = (v0, w0) if prev_cmd is None else _pair(prev_cmd, "prev_cmd")
         vmax = self.config.limits.v_max if max_speed is None else float(max_speed)
         dt = _dts(dts)
-        reach = self.core.reach(dt, v0, vmax) if isinstance(scan, Scan) else math.inf
-        grid, build_ns = self.grid_for(scan, reach)
+        grid, own = self.grid_for(scan)
         N = len(dt)
         n_extra = 0 if extra is None else len(extra)
         K = int(self.core.n_samples(n_extra))
@@ -195,6 +195,7 @@ class Planner:
             grid.core, gx, gy, v0, w0, pv, pw, vmax, dt, best,
             costs, samples, critics, controls, noise, extra,
         )  # fmt: skip
+        build_ns = grid.build_ns if own else 0  # the build and the plan's extension of it
         rows, cols = self.core.noise_shape(N)
         self._last_noise_shape = (ns_, rows, cols) if rows else None
         return PlanResult(

@@ -49,8 +49,8 @@ class ScanGrid:
 
         reach: the distance field is computed only where points within this many metres of
         the base (in x and in y) fall, the rest when a reader needs it (a plan with a longer
-        reach, distance_field(), collides()): a planner builds its own grid with the reach
-        of the plan (Planner.reach), default everywhere."""
+        reach, distance_field(), collides()); default everywhere.  A planner builds its own
+        grid with reach 0 and its plan extends the field to the plan's reach (Planner.reach)."""
         ranges = scan.ranges
         if not isinstance(ranges, np.ndarray):
             raise TypeError(
