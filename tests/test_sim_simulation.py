@@ -64,6 +64,35 @@ def test_driving_into_a_cylinder_collides_and_free_driving_does_not(sim: Simulat
     assert not sim.in_collision()
 
 
+def test_asleep_cylinders_move_and_touch_the_robot_as_awake_ones(sim: Simulation) -> None:
+    """The pool's cylinders sleep (world.SLEEP) so that Bullet skips them each step; the robot's
+    motion, contacts included, is bit for bit that with every cylinder kept awake."""
+
+    def run(awake: bool) -> tuple[np.ndarray, int]:
+        grid, (cx, cy) = one_cylinder_grid()
+        sim.load_world(grid)
+        if awake:
+            for b in sim.pool.bodies:
+                p.changeDynamics(
+                    b, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                    physicsClientId=sim.client,
+                )  # fmt: skip
+        sim.reset((cx + 0.1, cy - 1.0, math.pi / 2), seed=0)
+        poses, hit = [], -1
+        for k in range(60):  # into the cylinder, glancing off its side, and pushing on
+            sim.command(1.0, 0.3 * math.sin(0.2 * k))
+            sim.step(0.05)
+            poses.append(sim.pose())
+            if hit < 0 and sim.in_collision():
+                hit = k
+        return np.array(poses), hit
+
+    asleep, hit_asleep = run(False)
+    awake, hit_awake = run(True)
+    assert hit_asleep >= 0 and hit_asleep == hit_awake
+    np.testing.assert_array_equal(asleep, awake)
+
+
 def test_side_wall_collides(sim: Simulation) -> None:
     sim.load_world(EMPTY)
     sim.reset((-0.6, 2.0, 0.0), seed=0)  # heading +x towards the side wall at x = -0.075

@@ -46,6 +46,13 @@ def create_ground(client: int) -> int:
     return int(p.createMultiBody(0, shape, physicsClientId=client))
 
 
+SLEEP = p.ACTIVATION_STATE_SLEEP | p.ACTIVATION_STATE_DISABLE_WAKEUP
+"""Activation state of the static cylinders: Bullet revisits every awake body each step (its
+bounding box and broadphase entry, pybullet's change notifications) although a static one never
+moves; asleep, and never woken by the robot's contacts, they are skipped, and contacts with them
+are computed as before (the robot is awake)."""
+
+
 class CylinderPool:
     """Static exact-cylinder bodies (r 0.075, h 1, standing on the ground), reused across worlds.
 
@@ -98,3 +105,5 @@ class CylinderPool:
         # moved static bodies keep stale broadphase boxes until the next collision pass, and
         # ray tests (and contact queries) read those boxes
         p.performCollisionDetection(physicsClientId=cl)
+        for b in self.bodies:
+            p.changeDynamics(b, -1, activationState=SLEEP, physicsClientId=cl)
