@@ -5,32 +5,34 @@
 #include <math.h>
 #include <stdlib.h>
 
+/* The cell updates of one scan, with everything they need in one place. */
 typedef struct {
-    const adp_map_params *p;
     float *l;
     int32_t *stamp;
-    int32_t tag_free, tag_occ;
-    long updated;
-} ctx;
+    int32_t tag_free, tag_occ; /* 2 scan_id and 2 scan_id + 1 */
+    float l_free, l_occ, l_min, l_max;
+    long ny;
+} marker;
 
-static void add(ctx *c, size_t k, float dl) {
-    float v = c->l[k] + dl;
-    c->l[k] = v < c->p->l_min ? c->p->l_min : (v > c->p->l_max ? c->p->l_max : v);
-    c->updated++;
+static inline float clamp_l(const marker *m, float v) {
+    return v < m->l_min ? m->l_min : (v > m->l_max ? m->l_max : v);
 }
 
-static inline void mark_free(ctx *c, size_t k) {
+/* 1 if cell k was not yet touched by this scan and is now marked free, else 0. */
+static inline long mark_free(const marker *m, long k) {
     /* tag_free = 2 id and tag_occ = 2 id + 1: one comparison tells "touched by this scan" */
-    if ((c->stamp[k] | 1) == c->tag_occ) return;
-    c->stamp[k] = c->tag_free;
-    add(c, k, c->p->l_free);
+    if ((m->stamp[k] | 1) == m->tag_occ) return 0;
+    m->stamp[k] = m->tag_free;
+    m->l[k] = clamp_l(m, m->l[k] + m->l_free);
+    return 1;
 }
 
-static void mark_occ(ctx *c, int i, int j) {
-    size_t k = (size_t)i * (size_t)c->p->ny + (size_t)j;
-    if (c->stamp[k] == c->tag_occ) return;
-    c->stamp[k] = c->tag_occ;
-    add(c, k, c->p->l_occ);
+static long mark_occ(const marker *m, int i, int j) {
+    const long k = (long)i * m->ny + j;
+    if (m->stamp[k] == m->tag_occ) return 0;
+    m->stamp[k] = m->tag_occ;
+    m->l[k] = clamp_l(m, m->l[k] + m->l_occ);
+    return 1;
 }
 
 /* Clip the segment (u0,v0)-(u1,v1) to [0,U]x[0,V] in place.  Returns 0 when nothing is
@@ -67,65 +69,89 @@ static int cell_index(double u, int n) {
 }
 
 /* One beam's walk through the grid (Amanatides-Woo): the cell k = i * ny + j it is in, the
- * steps left, and the parametric distances to the next cell boundary along each axis. */
+ * steps left along each axis, the cell index steps, and the parametric distances to the
+ * next cell boundary along each axis. */
 typedef struct {
-    long k, sk_i;
-    int i, j, ie, je, si, sj, steps, mark_last;
+    long k, dk_i, dk_j;
+    int ni, nj, mark_last;
     double tmu, tmv, tdu, tdv;
 } walk;
 
 static void walk_init(walk *w, int nx, int ny, double u0, double v0, double u1, double v1,
                       int skip_last) {
     int i = cell_index(u0, nx), j = cell_index(v0, ny);
-    w->ie = cell_index(u1, nx);
-    w->je = cell_index(v1, ny);
+    const int ie = cell_index(u1, nx), je = cell_index(v1, ny);
     double du = u1 - u0, dv = v1 - v0;
-    w->si = w->ie > i ? 1 : (w->ie < i ? -1 : 0);
-    w->sj = w->je > j ? 1 : (w->je < j ? -1 : 0);
-    w->tdu = w->si ? fabs(1.0 / du) : INFINITY;
-    w->tdv = w->sj ? fabs(1.0 / dv) : INFINITY;
-    w->tmu = w->si > 0 ? (i + 1 - u0) * w->tdu : (w->si < 0 ? (u0 - i) * w->tdu : INFINITY);
-    w->tmv = w->sj > 0 ? (j + 1 - v0) * w->tdv : (w->sj < 0 ? (v0 - j) * w->tdv : INFINITY);
-    w->steps = abs(w->ie - i) + abs(w->je - j);
-    w->sk_i = (long)w->si * ny; /* cell index steps */
+    const int si = ie > i ? 1 : (ie < i ? -1 : 0);
+    const int sj = je > j ? 1 : (je < j ? -1 : 0);
+    w->tdu = si ? fabs(1.0 / du) : INFINITY;
+    w->tdv = sj ? fabs(1.0 / dv) : INFINITY;
+    w->tmu = si > 0 ? (i + 1 - u0) * w->tdu : (si < 0 ? (u0 - i) * w->tdu : INFINITY);
+    w->tmv = sj > 0 ? (j + 1 - v0) * w->tdv : (sj < 0 ? (v0 - j) * w->tdv : INFINITY);
+    w->ni = abs(ie - i);
+    w->nj = abs(je - j);
+    w->dk_i = (long)si * ny;
+    w->dk_j = sj;
     w->k = (long)i * ny + j;
-    w->i = i;
-    w->j = j;
     w->mark_last = !skip_last;
 }
 
-/* Mark the current cell free and move to the next one.  Forcing the axis once the other has
- * arrived keeps rounding from overshooting.  Written as selects, not branches: along a
- * diagonal beam the choice alternates unpredictably. */
-static inline void walk_step(ctx *c, walk *w) {
-    mark_free(c, (size_t)w->k);
-    const int take_i = (w->j == w->je) | ((w->i != w->ie) & (w->tmu < w->tmv));
-    w->i += take_i ? w->si : 0;
-    w->j += take_i ? 0 : w->sj;
-    w->k += take_i ? w->sk_i : w->sj;
-    w->tmu += take_i ? w->tdu : 0.0;
-    w->tmv += take_i ? 0.0 : w->tdv;
+/* Mark the current cell free and move to the next one: along u while the parametric
+ * distance to its next boundary is the smaller, along the other axis once one has arrived
+ * (forcing it keeps rounding from overshooting).  Written as selects, not branches: along a
+ * diagonal beam the choice alternates unpredictably.  A macro over plain locals, so that
+ * several walks in lockstep keep their state in registers. */
+#define WALK_STEP(m, upd, k, ni, nj, tmu, tmv, dk_i, dk_j, tdu, tdv)                       \
+    do {                                                                                   \
+        (upd) += mark_free((m), (k));                                                      \
+        const int take_i_ = ((nj) == 0) | (((ni) != 0) & ((tmu) < (tmv)));                 \
+        (k) += take_i_ ? (dk_i) : (dk_j);                                                  \
+        (ni) -= take_i_;                                                                   \
+        (nj) -= 1 - take_i_;                                                               \
+        (tmu) += take_i_ ? (tdu) : 0.0;                                                    \
+        (tmv) += take_i_ ? 0.0 : (tdv);                                                    \
+    } while (0)
+
+static long walk_finish(const marker *m, walk *w) {
+    long upd = 0, k = w->k;
+    int ni = w->ni, nj = w->nj;
+    double tmu = w->tmu, tmv = w->tmv;
+    const long dk_i = w->dk_i, dk_j = w->dk_j;
+    const double tdu = w->tdu, tdv = w->tdv;
+    while (ni + nj > 0) WALK_STEP(m, upd, k, ni, nj, tmu, tmv, dk_i, dk_j, tdu, tdv);
+    if (w->mark_last) upd += mark_free(m, k);
+    return upd;
 }
 
-static void walk_finish(ctx *c, walk *w) {
-    for (; w->steps > 0; w->steps--) walk_step(c, w);
-    if (w->mark_last) mark_free(c, (size_t)w->k);
-}
-
-/* LANES walks in lockstep while all have steps left, then each to its end.  A cell changes
+/* Four walks in lockstep while all have steps left, then each to its end.  A cell changes
  * at most once per scan whichever beam reaches it first, so the order of the free marks
  * changes nothing; walking several beams at once lets their latency-bound steps overlap. */
 #define LANES 4
-static void walk_lanes(ctx *c, walk *w, int nw) {
+static long walk_lanes(const marker *m, walk *w, int nw) {
+    long upd = 0;
     if (nw == LANES) {
-        int n = w[0].steps;
+        int n = w[0].ni + w[0].nj;
         for (int l = 1; l < LANES; l++)
-            if (w[l].steps < n) n = w[l].steps;
-        for (int s = 0; s < n; s++)
-            for (int l = 0; l < LANES; l++) walk_step(c, &w[l]);
-        for (int l = 0; l < LANES; l++) w[l].steps -= n;
+            if (w[l].ni + w[l].nj < n) n = w[l].ni + w[l].nj;
+        long k0 = w[0].k, k1 = w[1].k, k2 = w[2].k, k3 = w[3].k;
+        int a0 = w[0].ni, a1 = w[1].ni, a2 = w[2].ni, a3 = w[3].ni;
+        int b0 = w[0].nj, b1 = w[1].nj, b2 = w[2].nj, b3 = w[3].nj;
+        double u0 = w[0].tmu, u1 = w[1].tmu, u2 = w[2].tmu, u3 = w[3].tmu;
+        double v0 = w[0].tmv, v1 = w[1].tmv, v2 = w[2].tmv, v3 = w[3].tmv;
+        for (int s = 0; s < n; s++) {
+            WALK_STEP(m, upd, k0, a0, b0, u0, v0, w[0].dk_i, w[0].dk_j, w[0].tdu, w[0].tdv);
+            WALK_STEP(m, upd, k1, a1, b1, u1, v1, w[1].dk_i, w[1].dk_j, w[1].tdu, w[1].tdv);
+            WALK_STEP(m, upd, k2, a2, b2, u2, v2, w[2].dk_i, w[2].dk_j, w[2].tdu, w[2].tdv);
+            WALK_STEP(m, upd, k3, a3, b3, u3, v3, w[3].dk_i, w[3].dk_j, w[3].tdu, w[3].tdv);
+        }
+        w[0].k = k0, w[1].k = k1, w[2].k = k2, w[3].k = k3;
+        w[0].ni = a0, w[1].ni = a1, w[2].ni = a2, w[3].ni = a3;
+        w[0].nj = b0, w[1].nj = b1, w[2].nj = b2, w[3].nj = b3;
+        w[0].tmu = u0, w[1].tmu = u1, w[2].tmu = u2, w[3].tmu = u3;
+        w[0].tmv = v0, w[1].tmv = v1, w[2].tmv = v2, w[3].tmv = v3;
     }
-    for (int l = 0; l < nw; l++) walk_finish(c, &w[l]);
+    for (int l = 0; l < nw; l++) upd += walk_finish(m, &w[l]);
+    return upd;
 }
 
 /* The beam of reading k in grid units; returns 0 to skip it, sets *hit for a return. */
@@ -146,7 +172,9 @@ static int beam(const adp_map_params *p, const adp_scan *s, int k, double *u0, d
 
 long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int32_t scan_id,
                     const adp_scan *scan) {
-    ctx c = {p, logodds, stamp, 2 * scan_id, 2 * scan_id + 1, 0};
+    const marker mk = {logodds,     stamp,    2 * scan_id, 2 * scan_id + 1, p->l_free,
+                       p->l_occ,    p->l_min, p->l_max,    (long)p->ny};
+    long updated = 0;
     const double U = p->nx, V = p->ny;
     /* Every beam's end points, computed once for both passes (a beam costs a cos and a sin);
      * kind: 0 skipped, 1 no return, 2 hit. */
@@ -166,7 +194,7 @@ long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int
     for (int k = 0; k < scan->n; k++) {
         const double u1 = ends[4 * k + 2], v1 = ends[4 * k + 3];
         if (kind[k] == 2 && u1 >= 0.0 && u1 < U && v1 >= 0.0 && v1 < V)
-            mark_occ(&c, cell_index(u1, p->nx), cell_index(v1, p->ny));
+            updated += mark_occ(&mk, cell_index(u1, p->nx), cell_index(v1, p->ny));
     }
     walk w[LANES];
     int nw = 0;
@@ -177,12 +205,12 @@ long adp_map_update(const adp_map_params *p, float *logodds, int32_t *stamp, int
         if (!clip(&u0, &v0, &u1, &v1, U, V)) continue; /* an inside end stays put */
         walk_init(&w[nw++], p->nx, p->ny, u0, v0, u1, v1, kind[k] == 2 && inside);
         if (nw == LANES) {
-            walk_lanes(&c, w, nw);
+            updated += walk_lanes(&mk, w, nw);
             nw = 0;
         }
     }
-    walk_lanes(&c, w, nw);
+    updated += walk_lanes(&mk, w, nw);
     free(ends);
     free(kind);
-    return c.updated;
+    return updated;
 }
