@@ -245,3 +245,6 @@ class RayIndex:
         heading + angles[i] ((n,) float64) to the first shape, inf if none within max_range
         (>= 0, inf allowed); 0 from inside a circle; return how many rays met a shape.  Releases
         the GIL; thread-safe."""
+    def clear(self, x: float, y: float, d: float) -> bool:
+        """True if no shape comes within d (m, >= 0) of (x, y): every circle's disc and every
+        segment is farther; ValueError for non-finite arguments or d < 0."""

@@ -218,3 +218,39 @@ def test_uneven_angles_are_cast_ray_by_ray() -> None:
     got = cast(ix, 0.0, 0.0, 0.2, uneven)
     np.testing.assert_array_equal(got, walk_each(ix, 0.0, 0.0, 0.2, uneven, 30.0))
     assert np.isfinite(got).sum() > 10
+
+
+def brute_clearance(centres: np.ndarray, r: float, segments: np.ndarray, x: float, y: float) -> float:
+    """Distance from (x, y) to the nearest circle disc or segment, by brute force."""
+    d = np.hypot(centres[:, 0] - x, centres[:, 1] - y) - r if len(centres) else np.array([np.inf])
+    best = float(d.min())
+    for x0, y0, x1, y1 in segments:
+        ex, ey = x1 - x0, y1 - y0
+        t = min(1.0, max(0.0, ((x - x0) * ex + (y - y0) * ey) / (ex * ex + ey * ey)))
+        best = min(best, math.hypot(x - x0 - t * ex, y - y0 - t * ey))
+    return best
+
+
+@pytest.mark.parametrize("cell", [0.15, 0.4])
+def test_clear_agrees_with_brute_force(cell: float) -> None:
+    rng = np.random.default_rng(11)
+    centres = rng.uniform(-3.0, 3.0, (60, 2))
+    segments = np.array([[-4.0, -4.0, 4.0, -4.0], [4.5, -2.0, 4.5, 3.0]])
+    ix = RayIndex(centres, 0.075, segments, cell)
+    decided = {True: 0, False: 0}
+    for _ in range(3000):
+        x, y = rng.uniform(-6.0, 6.0, 2)
+        d = float(rng.uniform(0.0, 1.5))
+        true_d = brute_clearance(centres, 0.075, segments, x, y)
+        if abs(true_d - d) < 1e-9:
+            continue  # a tie within rounding may go either way
+        got = ix.clear(x, y, d)
+        assert got == (true_d > d), (x, y, d, true_d)
+        decided[got] += 1
+    assert min(decided.values()) > 500  # both answers, often
+    # far outside the grid, an empty index, and bad input
+    assert ix.clear(100.0, 100.0, 1.0) and not ix.clear(100.0, 100.0, 200.0)
+    assert RayIndex(np.empty((0, 2)), 0.1).clear(0.0, 0.0, 5.0)
+    for bad in [(math.nan, 0.0, 1.0), (0.0, 0.0, -1.0), (0.0, 0.0, math.inf)]:
+        with pytest.raises(ValueError):
+            ix.clear(*bad)

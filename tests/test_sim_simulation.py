@@ -10,7 +10,7 @@ import pybullet as p
 import pytest
 
 from adp.errors import ConfigError, WorldError
-from adp.sim import Simulation, contacts, laser
+from adp.sim import Simulation, contacts, jackal, laser
 from adp.worlds import geometry
 from adp.worlds.layout import load_world as read_world
 
@@ -91,6 +91,69 @@ def test_asleep_cylinders_move_and_touch_the_robot_as_awake_ones(sim: Simulation
     awake, hit_awake = run(True)
     assert hit_asleep >= 0 and hit_asleep == hit_awake
     np.testing.assert_array_equal(asleep, awake)
+
+
+def test_bound_radius_holds_every_collision_shape() -> None:
+    """jackal.BOUND_RADIUS (the contact screen's base) against the URDF's collision shapes."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(jackal.URDF_PATH).getroot()
+    origins = {"base_link": np.zeros(3)}
+    for j in root.iter("joint"):
+        xyz = [float(v) for v in j.find("origin").get("xyz").split()]
+        origins[j.find("child").get("link")] = np.array(xyz)
+    far = 0.0
+    for link in root.iter("link"):
+        for col in link.iter("collision"):
+            geo = col.find("geometry")
+            at = np.linalg.norm(origins[link.get("name")])
+            if geo.find("box") is not None:
+                half = np.array([float(v) for v in geo.find("box").get("size").split()]) / 2
+                far = max(far, at + float(np.linalg.norm(half)))
+            else:
+                cyl = geo.find("cylinder")
+                r, h = float(cyl.get("radius")), float(cyl.get("length"))
+                far = max(far, at + math.hypot(r, h / 2))
+    assert far <= jackal.BOUND_RADIUS < far + 0.01
+
+
+def reference_step(sim: Simulation, seconds: float) -> None:
+    """Simulation.step without its shortcuts: every call every physics step (the wheel
+    targets resent, the contact list read), as a yardstick for them."""
+    c, r, g = sim.client, sim.robot, sim.ground
+    n = max(1, int(round(seconds * sim.physics_hz)))
+    for _ in range(n):
+        left, right = sim.drive.update(sim.dt)
+        _, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+        jackal.set_wheel_targets(c, r, left, right)
+        jackal.impose_twist(c, r, p.getEulerFromQuaternion(orn)[2])
+        p.stepSimulation(physicsClientId=c)
+        if not sim.collided and contacts.touching(c, r, g):
+            sim.collided = True
+    sim._pose = None
+    sim.sim_time += n * sim.dt
+
+
+def test_step_equals_the_plain_loop_bit_for_bit(barn_dir) -> None:
+    """The targets sent only when they change and the contact screen change nothing: through
+    an official world, into obstacles, the poses and the collision step are the plain loop's."""
+    grid = read_world(barn_dir, 55).grid
+    runs = []
+    for plain in (False, True):
+        with Simulation() as s:
+            s.load_world(grid)
+            s.reset(seed=3, perturb=True)
+            poses, hit = [], -1
+            for k in range(160):  # on into the field, weaving, until well after a collision
+                s.command(1.5 if k % 40 < 30 else 0.4, 1.5 * math.sin(0.11 * k))
+                reference_step(s, 0.05) if plain else s.step(0.05)
+                poses.append(s.pose())
+                if hit < 0 and s.in_collision():
+                    hit = k
+            runs.append((np.array(poses), hit))
+    (a, hit_a), (b, hit_b) = runs
+    assert hit_a >= 0 and hit_a == hit_b
+    np.testing.assert_array_equal(a, b)
 
 
 def test_side_wall_collides(sim: Simulation) -> None:

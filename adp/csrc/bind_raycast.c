@@ -126,6 +126,20 @@ static PyObject *rayindex_cast(RayIndexObject *self, PyObject *args, PyObject *k
     return PyLong_FromSize_t(hits);
 }
 
+PyDoc_STRVAR(clear_doc,
+"clear(x, y, d)\n--\n\n"
+"True if no shape comes within distance d (m, >= 0) of the point (x, y): every circle's disc\n"
+"and every segment is farther than d.  A screen, e.g. for whether a body of known bounding\n"
+"radius can touch anything.");
+
+static PyObject *rayindex_clear(RayIndexObject *self, PyObject *args) {
+    double x, y, d;
+    if (!PyArg_ParseTuple(args, "ddd:clear", &x, &y, &d)) return NULL;
+    if (finite_arg(x, "x") < 0 || finite_arg(y, "y") < 0 || finite_arg(d, "d") < 0) return NULL;
+    if (d < 0.0) return bad_double("d", ">= 0", d), NULL;
+    return PyBool_FromLong(adp_rc_clear(&self->ix, x, y, d));
+}
+
 PyDoc_STRVAR(noisy_ranges_doc,
 "noisy_ranges(exact, noise, range_min, range_max, out)\n--\n\n"
 "The laser's readings from exact distances (float64 (n,), inf where nothing was met): the\n"
@@ -211,6 +225,7 @@ static PyObject *get_grid_shape(RayIndexObject *self, void *c) {
 
 static PyMethodDef rayindex_methods[] = {
     {"cast", (PyCFunction)(void (*)(void))rayindex_cast, METH_VARARGS | METH_KEYWORDS, cast_doc},
+    {"clear", (PyCFunction)rayindex_clear, METH_VARARGS, clear_doc},
     {NULL, NULL, 0, NULL},
 };
 

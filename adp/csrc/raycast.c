@@ -251,6 +251,48 @@ static double hit_segment(double ox, double oy, double dx, double dy, const doub
     return tlo < 0.0 ? 0.0 : tlo;
 }
 
+/* Distance from (px, py) to segment s. */
+static double segment_distance(double px, double py, const double *s) {
+    const double ex = s[2] - s[0], ey = s[3] - s[1], wx = px - s[0], wy = py - s[1];
+    const double ee = ex * ex + ey * ey;
+    double t = ee > 0.0 ? (wx * ex + wy * ey) / ee : 0.0;
+    t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+    return hypot(wx - t * ex, wy - t * ey);
+}
+
+int adp_rc_clear(const adp_rc_index *ix, double x, double y, double d) {
+    if (ix->nx <= 0 || ix->ny <= 0) return 1;
+    const double c = ix->cell, e = RC_TOUCH_EPS;
+    /* the cells of the square [x -+ d] x [y -+ d] (shapes are listed in every cell they touch) */
+    const double lx = floor((x - d - e - ix->x0) / c), hx = floor((x + d + e - ix->x0) / c);
+    const double ly = floor((y - d - e - ix->y0) / c), hy = floor((y + d + e - ix->y0) / c);
+    if (hx < 0.0 || hy < 0.0 || lx >= (double)ix->nx || ly >= (double)ix->ny) return 1;
+    const int32_t i0 = clampi(lx, ix->nx), i1 = clampi(hx, ix->nx);
+    const int32_t j0 = clampi(ly, ix->ny), j1 = clampi(hy, ix->ny);
+    /* quick accept: the point's cell is farther (Chebyshev, in cells) from every listed cell
+     * than the square reaches */
+    const double ci = floor((x - ix->x0) / c), cj = floor((y - ix->y0) / c);
+    if (ci >= 0.0 && cj >= 0.0 && ci < (double)ix->nx && cj < (double)ix->ny) {
+        const size_t k = (size_t)cj * (size_t)ix->nx + (size_t)ci;
+        const double reach = fmax(fmax(ci - lx, hx - ci), fmax(cj - ly, hy - cj));
+        if ((double)ix->ring[k] > reach) return 1;
+    }
+    for (int32_t j = j0; j <= j1; j++) {
+        for (int32_t i = i0; i <= i1; i++) {
+            const size_t k = (size_t)j * (size_t)ix->nx + (size_t)i;
+            for (int32_t q = ix->cell_start[k]; q < ix->cell_start[k + 1]; q++) {
+                const size_t id = (size_t)ix->items[q];
+                const double dist =
+                    id < ix->n_circles
+                        ? hypot(x - ix->circles[2 * id], y - ix->circles[2 * id + 1]) - ix->radius
+                        : segment_distance(x, y, ix->segments + 4 * (id - ix->n_circles));
+                if (dist <= d) return 0;
+            }
+        }
+    }
+    return 1;
+}
+
 double adp_rc_cast_one(const adp_rc_index *ix, double ox, double oy, double theta,
                        double max_dist) {
     if (!isfinite(ox) || !isfinite(oy) || !isfinite(theta) || isnan(max_dist)) return NAN;

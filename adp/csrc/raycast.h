@@ -42,6 +42,11 @@ void adp_rc_free(adp_rc_index *ix);
 double adp_rc_cast_one(const adp_rc_index *ix, double ox, double oy, double theta,
                        double max_dist);
 
+/* 1 if no shape comes within distance d (>= 0) of the point (x, y): every circle's disc and
+ * every segment is farther than d from it; else 0.  For a screening test, e.g. whether a body
+ * of known bounding radius can touch anything; finite arguments only. */
+int adp_rc_clear(const adp_rc_index *ix, double x, double y, double d);
+
 /* Cast n rays from (ox, oy) at angles heading + angles[i] into out[i]: the values of
  * adp_rc_cast_one, bit for bit.  A scan (at least 64 evenly spaced angles) is cast by sweeping
  * the shapes over the beams, each circle tested against the few beams that can meet it, which

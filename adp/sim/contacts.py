@@ -2,7 +2,10 @@
 
 A collision is any contact between the robot and a body other than the ground.  pybullet fills
 its contact list during stepSimulation, so `touching` reports the contacts of the last physics
-step.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
+step.  Bullet keeps contact points only for shapes closer than its contact threshold (0.02 m),
+so when no obstacle comes within SCREEN_RADIUS of the base (RayIndex.clear, a fraction of the
+cost of reading the list) the robot touches nothing but the ground and the list need not be
+read.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
 and wheels) against the cylinder circles; it is conservative by at most the wheel corners and
 is meant for quick screening, e.g. of start poses, not as the episode's verdict.
 """
@@ -14,8 +17,12 @@ import math
 import numpy as np
 import pybullet as p
 
-from adp.sim.jackal import OUTLINE_HALF
+from adp.sim.jackal import BOUND_RADIUS, OUTLINE_HALF
 from adp.worlds import geometry
+
+SCREEN_RADIUS = BOUND_RADIUS + 0.1
+"""Obstacles farther than this from the base (m) cannot touch the robot: its bounding radius
+plus five times Bullet's contact threshold."""
 
 
 def touching(client: int, robot: int, ground: int) -> bool:

@@ -33,6 +33,10 @@ WHEEL_MAX_TORQUE = 20.0
 OUTLINE_HALF = (0.229, 0.2078)
 """Half extents (x, y) of the robot's outline seen from above: wheels reach 0.131 + 0.098 m
 forwards and 0.18780 + 0.020 m sideways, beyond the 0.21 x 0.155 chassis."""
+BOUND_RADIUS = 0.34
+"""Radius (m) of a sphere about the base origin that holds every collision shape, whatever the
+pose and the wheels' angles: the chassis corners are 0.277 m out, a wheel's rim at most
+0.236 m (its centre) + 0.100 m (the diagonal of its radius and half-width)."""
 LASER_OFFSET_X = -0.065
 """The laser sits this far ahead of the base centre (negative: behind)."""
 LASER_Z = 0.3
@@ -66,8 +70,8 @@ def body_twist(wheel_left: float, wheel_right: float) -> tuple[float, float]:
     return v, w
 
 
-def drive_step(client: int, body: int, left: float, right: float, yaw: float) -> None:
-    """Send wheel targets (rad/s) and impose the chassis twist of the measured wheel speeds."""
+def set_wheel_targets(client: int, body: int, left: float, right: float) -> None:
+    """Send the wheels' velocity targets (rad/s, left and right); the motors keep them."""
     p.setJointMotorControlArray(
         body,
         WHEEL_JOINTS,
@@ -76,6 +80,10 @@ def drive_step(client: int, body: int, left: float, right: float, yaw: float) ->
         forces=[WHEEL_MAX_TORQUE] * 4,
         physicsClientId=client,
     )
+
+
+def impose_twist(client: int, body: int, yaw: float) -> None:
+    """Give the chassis the planar twist of the measured wheel speeds (heading `yaw`)."""
     states = p.getJointStates(body, WHEEL_JOINTS, physicsClientId=client)
     wl = 0.5 * (states[LEFT[0]][1] + states[LEFT[1]][1])
     wr = 0.5 * (states[RIGHT[0]][1] + states[RIGHT[1]][1])

@@ -67,6 +67,8 @@ class Simulation:
         self.physics_steps = 0
         self._pose: tuple[float, float, float] | None = None
         """pose() until the robot next moves (step, reset): it is read several times a cycle."""
+        self._wheel_targets: tuple[float, float] | None = None
+        """The wheel speeds last sent to the motors of this robot body (None: nothing yet)."""
 
     # --- world and episode -------------------------------------------------------------------
     def load_world(self, grid: np.ndarray) -> None:
@@ -107,6 +109,7 @@ class Simulation:
             r, [x, y, jackal.BASE_Z], p.getQuaternionFromEuler([0.0, 0.0, yaw]), physicsClientId=c
         )
         self._pose = None
+        self._wheel_targets = None
         self.drive.reset()
         self.collided = False
         self.sim_time = 0.0
@@ -124,16 +127,25 @@ class Simulation:
             raise ValueError(f"step seconds must be finite and > 0, got {seconds!r}")
         n = max(1, int(round(seconds * self.physics_hz)))
         c, r, g = self.client, self.robot, self.ground
-        self._pose = None
+        # obstacles far from the base: no contact list to read (see adp.sim.contacts)
+        clear = self.laser.index.clear if self.laser is not None else None
         t0 = time.perf_counter_ns()
+        _, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
         for _ in range(n):
-            left, right = self.drive.update(self.dt)
-            _, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
-            yaw = p.getEulerFromQuaternion(orn)[2]
-            jackal.drive_step(c, r, left, right, yaw)
+            wheels = self.drive.update(self.dt)
+            if wheels != self._wheel_targets:  # the motors keep their targets
+                jackal.set_wheel_targets(c, r, *wheels)
+                self._wheel_targets = wheels
+            jackal.impose_twist(c, r, p.getEulerFromQuaternion(orn)[2])
             p.stepSimulation(physicsClientId=c)
-            if not self.collided and contacts.touching(c, r, g):
+            pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+            if (
+                not self.collided
+                and (clear is None or not clear(pos[0], pos[1], contacts.SCREEN_RADIUS))
+                and contacts.touching(c, r, g)
+            ):
                 self.collided = True
+        self._pose = (pos[0], pos[1], p.getEulerFromQuaternion(orn)[2])
         self.physics_ns += time.perf_counter_ns() - t0
         self.physics_steps += n
         self.sim_time += n * self.dt
