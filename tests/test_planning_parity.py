@@ -170,3 +170,52 @@ def test_log_mppi_scores_on_the_costmap_by_default():
     weights = PlannerConfig(kind="log_mppi").resolved_weights()
     assert weights.costmap > 0 and weights.obstacle == 0
     assert PlannerConfig(kind="mppi").resolved_weights().costmap == 0
+
+
+def _evaluate_one_by_one(planner, grid, controls, dt, goal, state, prev, vmax):
+    """_core.evaluate scores each sample alone (adp_eval_sample): the reference of the
+    planners' four-samples-at-once scoring (adp_eval_sample4)."""
+    K, N = controls.shape[0], len(dt)
+    out = {
+        "trajectories": np.empty((K, N + 1, 5)),
+        "critics": np.empty((K, 7)),
+        "collided": np.empty(K, np.uint8),
+        "costs": np.empty(K),
+        "hit_times": np.empty(K),
+    }
+    _core.evaluate(planner.kind, planner.config.core_dict(), grid.core,
+                   np.ascontiguousarray(controls), dt, *goal, *state, *prev, vmax, **out)  # fmt: skip
+    return out
+
+
+@pytest.mark.parametrize(
+    "kind, sched, checks",
+    [
+        ("mppi", "ddp20", 1),
+        ("mppi", "unc5", 1),  # steps up to 0.4 s: |w dt| beyond 1 rad (libm), beyond 0.25
+        ("log_mppi", "dec22", 1),  # the costmap critic
+        ("ddp", "ddp20", 1),
+        ("dwa", "inc15", 1),
+        ("mppi", "uniform10", 3),  # several checks per step: sample by sample
+    ],
+)
+def test_four_lane_scoring_is_bit_for_bit_the_scalar_one(kind, sched, checks):
+    dt = SCHEDS[sched]
+    settings = {"collision": CollisionSettings(checks_per_step=checks)}
+    if kind in ("mppi", "log_mppi"):  # an odd sample count leaves a partial block of four
+        cls = MPPISettings if kind == "mppi" else LogMPPISettings
+        settings["planner"] = cls(samples=203, sigma_w=1.5)
+    planner = make_planner(kind, seed=5, **settings)
+    seen_hits = 0
+    for seed in (6, 7, 8):
+        _, grid, _ = _world(seed)
+        goal, state, prev, vmax = (2.5, 0.8), (0.7, 0.9), (0.6, 0.5), 1.7
+        res = planner.plan(grid, goal, state, dt, max_speed=vmax, prev_cmd=prev,
+                           return_samples=True)  # fmt: skip
+        one = _evaluate_one_by_one(planner, grid, res.controls, dt, goal, state, prev, vmax)
+        np.testing.assert_array_equal(res.samples, one["trajectories"])
+        np.testing.assert_array_equal(res.critics, one["critics"])
+        seen_hits += int(one["collided"].sum())
+        if sched == "unc5":  # the lanes take the libm branch of adp_sincos
+            assert (np.abs(res.samples[:, 1:, 4] * dt) > 1.0).any()
+    assert seen_hits > 0  # colliding lanes are among them

@@ -68,6 +68,13 @@ typedef struct {
 int adp_eval_sample(const adp_eval_ctx *ctx, const double *u, double *traj, double *critics,
                     double *t_hit, long *checks);
 
+/* adp_eval_sample of four samples (lane l: u[l], traj[l], critics[l], t_hit[l], collided[l]),
+ * bit for bit; in lockstep on AVX2 vectors when the CPU has them and each step is checked
+ * once, at its knot (checks_per_step 1, no spacing rule), else one by one. */
+void adp_eval_sample4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
+                      double *const critics[4], double *t_hit, unsigned char *collided,
+                      long *checks);
+
 /* cost[k] = sum_c w_c * (critics[k][c] - min_c) / (max_c - min_c), min/max over the samples
  * that do not collide (over all samples when every one collides); a critic whose range is
  * below 1e-12 contributes 0. */

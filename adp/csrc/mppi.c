@@ -59,29 +59,32 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
     const double ln_sig = sqrt(log(1.0 + (sd * sd) / (m * m)));
     const double ln_mu = log(m) - 0.5 * ln_sig * ln_sig;
     for (int it = 0; it < s->iterations; it++) {
-        /* One pass per sample (draw its noise, build its sequence, score it) while its data
-         * is in L1; the draws are in the same order as one sweep over all samples. */
+        /* One pass per four samples (draw their noise, build their sequences, score them)
+         * while their data is in L1; the draws are in the same order as one sweep over all
+         * samples. */
         const long nzk = (long)N * cols;
         long checks = 0;
-        for (int k = 0; k < K; k++) {
-            double *z = P->noise + (long)k * nzk;
-            if (in->noise != NULL) memcpy(z, in->noise + (long)k * nzk, (size_t)nzk * sizeof(double));
-            else
-                for (long j = 0; j < nzk; j++) z[j] = adp_zig_normal(&P->rng, &P->zig);
-            double *u = P->ctrl + (long)k * N * 2;
-            for (int i = 0; i < N; i++) {
-                double dv = s->sigma_v * z[cols * i], dw = s->sigma_w * z[cols * i + 1];
-                if (log_mppi) {
-                    dv *= exp(ln_mu + ln_sig * z[cols * i + 2]);
-                    dw *= exp(ln_mu + ln_sig * z[cols * i + 3]);
+        for (int k0 = 0; k0 < K; k0 += 4) {
+            const int nk = K - k0 < 4 ? K - k0 : 4;
+            for (int k = k0; k < k0 + nk; k++) {
+                double *z = P->noise + (long)k * nzk;
+                if (in->noise != NULL)
+                    memcpy(z, in->noise + (long)k * nzk, (size_t)nzk * sizeof(double));
+                else
+                    for (long j = 0; j < nzk; j++) z[j] = adp_zig_normal(&P->rng, &P->zig);
+                double *u = P->ctrl + (long)k * N * 2;
+                for (int i = 0; i < N; i++) {
+                    double dv = s->sigma_v * z[cols * i], dw = s->sigma_w * z[cols * i + 1];
+                    if (log_mppi) {
+                        dv *= exp(ln_mu + ln_sig * z[cols * i + 2]);
+                        dw *= exp(ln_mu + ln_sig * z[cols * i + 3]);
+                    }
+                    u[2 * i] = adp_clamp(U[2 * i] + dv, l->v_min, in->v_max);
+                    u[2 * i + 1] = adp_clamp(U[2 * i + 1] + dw, -l->w_max, l->w_max);
                 }
-                u[2 * i] = adp_clamp(U[2 * i] + dv, l->v_min, in->v_max);
-                u[2 * i + 1] = adp_clamp(U[2 * i + 1] + dw, -l->w_max, l->w_max);
+                adp_apply_hold(u, hold);
             }
-            adp_apply_hold(u, hold);
-            P->collided[k] = (unsigned char)adp_eval_sample(
-                &ctx, u, P->traj + (long)k * (N + 1) * ADP_TRAJ_COLS,
-                P->critics + (long)k * ADP_N_CRITICS, P->t_hit + k, &checks);
+            adp_eval_block(P, &ctx, k0, nk, &checks);
         }
         adp_normalise(P->critics, P->collided, K, &P->s.weights, P->cost);
         out->rollout_steps += (long)K * N;

@@ -36,28 +36,42 @@ static inline double adp_clamp(double x, double lo, double hi) {
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
+/* The Taylor polynomials of adp_sincos, of x (and x2 = x * x), written once for doubles and
+ * for the vectors of the four-sample evaluation (costs.c), which must compute them with the
+ * same operations in the same order. */
+#define ADP_SIN_SHORT(x, x2)                                                                      \
+    ((x) * (1.0 + (x2) * (-1.0 / 6 + (x2) * (1.0 / 120 + (x2) * (-1.0 / 5040 + (x2) * (1.0 / 362880))))))
+#define ADP_COS_SHORT(x2)                                                                         \
+    (1.0 + (x2) * (-0.5 + (x2) * (1.0 / 24 + (x2) * (-1.0 / 720 + (x2) * (1.0 / 40320               \
+        + (x2) * (-1.0 / 3628800))))))
+#define ADP_SIN_LONG(x, x2)                                                                       \
+    ((x) * (1.0 + (x2) * (-1.0 / 6 + (x2) * (1.0 / 120 + (x2) * (-1.0 / 5040 + (x2) * (1.0 / 362880 \
+        + (x2) * (-1.0 / 39916800 + (x2) * (1.0 / 6227020800.0 + (x2) * (-1.0 / 1307674368000.0)))))))))
+#define ADP_COS_LONG(x2)                                                                          \
+    (1.0 + (x2) * (-0.5 + (x2) * (1.0 / 24 + (x2) * (-1.0 / 720 + (x2) * (1.0 / 40320               \
+        + (x2) * (-1.0 / 3628800 + (x2) * (1.0 / 479001600.0 + (x2) * (-1.0 / 87178291200.0        \
+        + (x2) * (1.0 / 20922789888000.0)))))))))
+/* The polynomials' ranges: |x| <= 0.25 (x2 <= ADP_SINCOS_SHORT) to x^9 / x^10, truncation
+ * below 1e-14; |x| <= 1 (x2 <= ADP_SINCOS_LONG) to x^15 / x^16, truncation below 1e-13. */
+#define ADP_SINCOS_SHORT 0.0625
+#define ADP_SINCOS_LONG 1.0
+
 /* sin and cos of x: a Taylor polynomial for |x| <= 1 (truncation below 1e-13), libm otherwise.
  * The heading's cos/sin are carried along a rollout by rotating with the per-step increment
  * w*dt, which is small (|w dt| <= w_max * dt), so this avoids a libm sincos per step. */
 static inline void adp_sincos(double x, double *s, double *c) {
     const double x2 = x * x;
-    if (x2 <= 0.0625) {
-        /* |x| <= 0.25, the usual step: to x^9 / x^10, truncation below 1e-14 */
-        *s = x * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880)))));
-        *c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24 + x2 * (-1.0 / 720 + x2 * (1.0 / 40320
-                  + x2 * (-1.0 / 3628800)))));
-    } else if (x2 <= 1.0) {
-        /* |x| <= 1: to x^15 / x^16, truncation below 1e-13 */
-        *s = x * (1.0 + x2 * (-1.0 / 6 + x2 * (1.0 / 120 + x2 * (-1.0 / 5040 + x2 * (1.0 / 362880
-                  + x2 * (-1.0 / 39916800 + x2 * (1.0 / 6227020800.0 + x2 * (-1.0 / 1307674368000.0))))))));
-        *c = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24 + x2 * (-1.0 / 720 + x2 * (1.0 / 40320 + x2 * (-1.0 / 3628800
-                  + x2 * (1.0 / 479001600.0 + x2 * (-1.0 / 87178291200.0 + x2 * (1.0 / 20922789888000.0))))))));
+    if (x2 <= ADP_SINCOS_SHORT) { /* the usual step */
+        *s = ADP_SIN_SHORT(x, x2);
+        *c = ADP_COS_SHORT(x2);
+    } else if (x2 <= ADP_SINCOS_LONG) {
+        *s = ADP_SIN_LONG(x, x2);
+        *c = ADP_COS_LONG(x2);
     } else {
         *s = sin(x);
         *c = cos(x);
     }
 }
-
 
 /* One integration step of the model above with command (uv, uw) over h seconds. */
 static inline void adp_step(const adp_limits *lim, double v_max, adp_pose *p, double uv, double uw,
