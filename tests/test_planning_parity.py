@@ -4,6 +4,9 @@ sampling planners on the same noise, read back from the C planner)."""
 
 from __future__ import annotations
 
+import hashlib
+import platform
+
 import numpy as np
 import pytest
 
@@ -219,3 +222,29 @@ def test_four_lane_scoring_is_bit_for_bit_the_scalar_one(kind, sched, checks):
         if sched == "unc5":  # the lanes take the libm branch of adp_sincos
             assert (np.abs(res.samples[:, 1:, 4] * dt) > 1.0).any()
     assert seen_hits > 0  # colliding lanes are among them
+
+
+PINNED_NOISE = {  # sha256 prefixes of the second plan's noise, seed 123 (see the test)
+    "mppi": "3b50e2e6f9ea0fd9",
+    "log_mppi": "81bbe9a818c35599",
+    "ddp": "69f5a32ec624e2eb",
+}
+
+
+@pytest.mark.skipif(
+    platform.machine() != "x86_64" or platform.system() != "Linux",
+    reason="pinned on x86-64 glibc (the ziggurat's rare path calls libm's log and exp)",
+)
+@pytest.mark.parametrize("kind", sorted(PINNED_NOISE))
+def test_noise_streams_are_pinned(kind):
+    """The planners' random streams (xoshiro256**, ziggurat normals, drawn in batches) are
+    part of every committed result: the same seed must keep giving the same numbers.  The
+    second plan also carries the generator's spare half-draw over from the first."""
+    _, grid, _ = _world(1)
+    planner = make_planner(kind, seed=123)
+    planner.plan(grid, (2.0, 0.5), (0.5, 0.0), np.full(20, 0.1))
+    planner.plan(grid, (2.0, 0.5), (0.5, 0.0), np.full(15, 0.1))
+    noise = planner.last_noise()
+    normals = noise[:, 1:] if kind == "ddp" else noise  # DDP's first row holds uniforms
+    assert abs(normals.mean()) < 0.02 and abs(normals.std() - 1.0) < 0.02
+    assert hashlib.sha256(noise.tobytes()).hexdigest()[:16] == PINNED_NOISE[kind]

@@ -31,7 +31,7 @@ int adp_plan_ddp(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
             } else {
                 z[0] = z[1] = 0.0;
             }
-            for (int j = 2; j < rows * 2; j++) z[j] = adp_zig_normal(&P->rng, &P->zig);
+            adp_zig_fill(&P->rng, &P->zig, z + 2, (long)rows * 2 - 2);
         }
     }
     for (int k = 0; k < KT; k++) {

@@ -71,7 +71,7 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
                 if (in->noise != NULL)
                     memcpy(z, in->noise + (long)k * nzk, (size_t)nzk * sizeof(double));
                 else
-                    for (long j = 0; j < nzk; j++) z[j] = adp_zig_normal(&P->rng, &P->zig);
+                    adp_zig_fill(&P->rng, &P->zig, z, nzk);
                 double *u = P->ctrl + (long)k * N * 2;
                 for (int i = 0; i < N; i++) {
                     double dv = s->sigma_v * z[cols * i], dw = s->sigma_w * z[cols * i + 1];

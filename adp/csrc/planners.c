@@ -54,6 +54,41 @@ double adp_zig_normal_slow(adp_rng *r, adp_zig *z, int32_t hz) {
     }
 }
 
+void adp_zig_fill(adp_rng *r, adp_zig *z, double *out, long n) {
+    /* the generator and the spare half in locals (registers) between the rare slow draws */
+    adp_rng lr = *r;
+    uint64_t spare = z->spare;
+    int has = z->has_spare;
+    for (long j = 0; j < n; j++) {
+        uint32_t bits;
+        if (has) {
+            has = 0;
+            bits = (uint32_t)spare;
+        } else {
+            spare = adp_rng_next(&lr);
+            has = 1;
+            bits = (uint32_t)(spare >> 32);
+        }
+        const int32_t hz = (int32_t)bits;
+        const uint32_t iz = (uint32_t)hz & 127u;
+        const uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
+        if (ahz < z->kn[iz]) {
+            out[j] = hz * z->wn[iz];
+            continue;
+        }
+        *r = lr;
+        z->spare = spare;
+        z->has_spare = has;
+        out[j] = adp_zig_normal_slow(r, z, hz);
+        lr = *r;
+        spare = z->spare;
+        has = z->has_spare;
+    }
+    *r = lr;
+    z->spare = spare;
+    z->has_spare = has;
+}
+
 adp_planner *adp_planner_new(adp_planner_kind kind, const adp_planner_settings *s, uint64_t seed,
                              adp_err *err) {
     adp_planner *P = calloc(1, sizeof *P);

@@ -28,6 +28,9 @@ static inline double adp_zig_normal(adp_rng *r, adp_zig *z) {
     if (ahz < z->kn[iz]) return hz * z->wn[iz];
     return adp_zig_normal_slow(r, z, hz);
 }
+/* out[0..n) = n successive adp_zig_normal draws (the same numbers, the generator and the
+ * spare half kept in registers between them). */
+void adp_zig_fill(adp_rng *r, adp_zig *z, double *out, long n);
 /* uniform in (0, 1) */
 double adp_uniform_open(adp_rng *r);
 
