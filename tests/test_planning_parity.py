@@ -148,10 +148,12 @@ def test_mppi_matches_reference_including_warm_start(variant, sched):
     nominal = ref.mppi_initial(state, len(dt), sc.limits, 2.0)
     dts = [dt, dt, dt[::-1].copy()]  # the last plan changes the schedule
     for step, d in enumerate(dts):
-        res = planner.plan(grid, goal, state, d)
+        res = planner.plan(grid, goal, state, d, return_samples=True)
         exp = ref.mppi(
             twin, d, goal, state, state, 2.0, sc, settings, planner.last_noise(), nominal
         )
+        if kind == "mppi" and step == 0:  # the same nominal: the same sequences, bit for bit
+            np.testing.assert_array_equal(res.controls, exp["controls"])
         assert (res.v, res.w) == pytest.approx((exp["v"], exp["w"]), abs=ATOL), step
         np.testing.assert_allclose(res.costs, exp["costs"], rtol=1e-12, atol=ATOL)
         assert res.best_index == exp["best"]

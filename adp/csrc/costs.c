@@ -1,6 +1,7 @@
 /* Sample scoring (see costs.h).  One pass per sample integrates the model, walks the check
  * poses between knots and accumulates the critics, so a sample touches memory once. */
 #include "costs.h"
+#include "lanes.h"
 #include <math.h>
 
 static inline double costmap_value(const adp_eval_ctx *ctx, double d) {
@@ -88,20 +89,9 @@ int adp_eval_sample(const adp_eval_ctx *ctx, const double *u, double *traj, doub
 
 /* ---- four samples in lockstep ------------------------------------------------------------
  * adp_eval_sample's arithmetic on vectors of four doubles, one sample per lane, in the same
- * operations and order (GCC vector extensions compiled for AVX2; no FMA, so every product
- * and sum rounds as the scalar code's does).  The distance lookups, the footprint checks and
- * the critics stay per lane, in scalar code.  Used where the CPU has AVX2 (x86-64): without
- * it the vectors would be emulated in pairs of SSE2 registers, slower than sample by sample
- * (measured), so other CPUs score sample by sample. */
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define ADP_EVAL_LANES 1
-typedef double v4d __attribute__((vector_size(32)));
-typedef __typeof__((v4d){0} < (v4d){0}) v4m; /* lane masks: all ones or zero */
-#define V4(a) ((v4d){(a), (a), (a), (a)})
-#define SEL(m, a, b) ((v4d)(((v4m)(a) & (m)) | ((v4m)(b) & ~(m))))
-#define CLAMP4(x, lo, hi) SEL((x) < (lo), (lo), SEL((x) > (hi), (hi), (x)))
-#define ALL4(m) (((m)[0] & (m)[1] & (m)[2] & (m)[3]) != 0)
-
+ * operations and order (lanes.h).  The distance lookups, the footprint checks and the critics
+ * stay per lane, in scalar code. */
+#ifdef ADP_LANES
 /* adp_sincos of each lane */
 static inline __attribute__((always_inline)) void sincos4(const v4d *xp, v4d *s, v4d *c) {
     const v4d x = *xp, x2 = x * x;
@@ -122,7 +112,7 @@ static inline __attribute__((always_inline)) void sincos4(const v4d *xp, v4d *s,
             }
 }
 
-__attribute__((target("avx2"))) static void eval4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
+ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
                   double *const critics[4], double *t_hit, unsigned char *collided,
                   long *checks) {
     const adp_grid *g = ctx->grid;
@@ -202,14 +192,13 @@ __attribute__((target("avx2"))) static void eval4(const adp_eval_ctx *ctx, const
     *checks += nchecks;
 }
 
-#endif /* ADP_EVAL_LANES */
+#endif /* ADP_LANES */
 
 void adp_eval_sample4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
                       double *const critics[4], double *t_hit, unsigned char *collided,
                       long *checks) {
-#ifdef ADP_EVAL_LANES
-    /* __builtin_cpu_supports reads the CPU model libgcc filled in at load time */
-    if (__builtin_cpu_supports("avx2") && ctx->cs->checks_per_step == 1 &&
+#ifdef ADP_LANES
+    if (adp_lanes_available() && ctx->cs->checks_per_step == 1 &&
         !(ctx->cs->max_check_spacing > 0.0)) {
         eval4(ctx, u, traj, critics, t_hit, collided, checks);
         return;

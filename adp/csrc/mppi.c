@@ -13,6 +13,7 @@
  * earlier collision is worse, which lets the samples pull away from a wall when every one of
  * them hits it); the update is the softmax
  * average of the samples with temperature lambda, optionally Savitzky-Golay smoothed. */
+#include "lanes.h"
 #include "planners_internal.h"
 #include <math.h>
 #include <string.h>
@@ -42,6 +43,30 @@ static void warm_start(adp_planner *P, const adp_plan_in *in, double *U) {
         t += in->dt[i];
     }
 }
+
+#ifdef ADP_LANES
+/* MPPI's sample sequence u = clamp(U + sigma * z) over the (v, w) pairs of N steps, four
+ * values (two steps) per vector: the scalar loop's operations, lane by lane. */
+ADP_LANES_TARGET static void perturb4(const double *U, const double *z, double *u, int N,
+                                      double sigma_v, double sigma_w, double v_min,
+                                      double v_max, double w_max) {
+    const v4d sig = {sigma_v, sigma_w, sigma_v, sigma_w};
+    const v4d lo = {v_min, -w_max, v_min, -w_max}, hi = {v_max, w_max, v_max, w_max};
+    int j = 0;
+    for (; j + 4 <= 2 * N; j += 4) {
+        v4d Uj, zj;
+        memcpy(&Uj, U + j, sizeof Uj);
+        memcpy(&zj, z + j, sizeof zj);
+        const v4d x = Uj + sig * zj;
+        const v4d uj = CLAMP4(x, lo, hi);
+        memcpy(u + j, &uj, sizeof uj);
+    }
+    for (; j < 2 * N; j += 2) { /* an odd N's last step */
+        u[j] = adp_clamp(U[j] + sigma_v * z[j], v_min, v_max);
+        u[j + 1] = adp_clamp(U[j + 1] + sigma_w * z[j + 1], -w_max, w_max);
+    }
+}
+#endif
 
 int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
     const adp_planner_settings *s = &P->s;
@@ -73,6 +98,13 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
                 else
                     adp_zig_fill(&P->rng, &P->zig, z, nzk);
                 double *u = P->ctrl + (long)k * N * 2;
+#ifdef ADP_LANES
+                if (!log_mppi && adp_lanes_available()) {
+                    perturb4(U, z, u, N, s->sigma_v, s->sigma_w, l->v_min, in->v_max, l->w_max);
+                    adp_apply_hold(u, hold);
+                    continue;
+                }
+#endif
                 for (int i = 0; i < N; i++) {
                     double dv = s->sigma_v * z[cols * i], dw = s->sigma_w * z[cols * i + 1];
                     if (log_mppi) {
