@@ -51,6 +51,40 @@ def test_unconstrained_actions_are_rescaled_to_the_horizon_cap() -> None:
     assert np.allclose(c.dts, 0.02)
 
 
+def test_a_repeated_action_reuses_its_schedule() -> None:
+    m = ActionMapping("decremental")
+    a = m.initial_action()
+    first = m.schedule(a)
+    assert m.schedule(a.copy()) is first  # the same action: the same (read-only) schedule
+    assert not first.dts.flags.writeable
+    b = a.copy()
+    b[0] = 0.3
+    other = m.schedule(b)
+    assert other is not first and other.params != first.params
+    fresh = ActionMapping("decremental").schedule(b)
+    assert other.params == fresh.params and np.array_equal(other.dts, fresh.dts)
+    assert m.schedule(a).params == first.params  # and back
+
+
+def test_obstacle_term_shortcut_bound() -> None:
+    """nav_env skips the clearance when the nearest reading is beyond the laser's reach of the
+    footprint plus d0: every point so far out is farther than d0 from the footprint."""
+    from adp.envs import nav_env
+    from adp.sim import jackal
+
+    def clearance(r: float, a: np.ndarray) -> np.ndarray:
+        px, py = jackal.LASER_OFFSET_X + r * np.cos(a), r * np.sin(a)
+        dx = np.maximum(np.abs(px) - nav_env.HALF_LENGTH, 0.0)
+        dy = np.maximum(np.abs(py) - nav_env.HALF_WIDTH, 0.0)
+        return np.hypot(dx, dy)
+
+    a = np.linspace(-np.pi, np.pi, 20001)
+    reach = nav_env._LASER_TO_FOOTPRINT
+    assert (clearance(reach + 1e-6, a) > 0.0).all()  # beyond the reach: off the footprint
+    corner = np.arctan2(nav_env.HALF_WIDTH, nav_env.HALF_LENGTH - jackal.LASER_OFFSET_X)
+    assert clearance(reach - 1e-6, np.array([corner]))[0] == 0.0  # and the bound is tight
+
+
 @pytest.mark.slow
 def test_adp_with_the_ddp_policy_reproduces_ddp_bit_for_bit(generated_worlds) -> None:
     results = {}

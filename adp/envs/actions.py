@@ -59,6 +59,9 @@ class ActionMapping:
             raise ValueError(f"action mode must be one of {', '.join(MODES)}, got {mode!r}")
         self.mode = mode
         self.ranges = ranges or ActionsConfig()
+        self._last: tuple[bytes, ScheduleChoice] | None = None
+        """The last action (as float64 bytes) and its schedule: a fixed-schedule method, or
+        a policy that holds its action, asks for the same one decision after decision."""
 
     @property
     def dim(self) -> int:
@@ -75,6 +78,15 @@ class ActionMapping:
             raise ValueError(f"{self.mode} action must have {self.dim} values, got shape {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action must be finite, got {a.tolist()}")
+        key = a.tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        choice = self._schedule(a)
+        choice.dts.flags.writeable = False  # shared by every decision with this action
+        self._last = (key, choice)
+        return choice
+
+    def _schedule(self, a: np.ndarray) -> ScheduleChoice:
         if self.mode == "fixed":
             f = self.ranges.fixed
             dt = _map(a[0], *f.dt)

@@ -48,6 +48,9 @@ DIST_SCALE = 10.0
 HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
 """Footprint half extents (m) for the obstacle term's clearance."""
 _COS, _SIN = np.cos(laser.ANGLES), np.sin(laser.ANGLES)
+_LASER_TO_FOOTPRINT = math.hypot(HALF_LENGTH - jackal.LASER_OFFSET_X, HALF_WIDTH)
+"""The farthest point of the footprint from the laser (m): a scan point farther than this plus
+d0 from the laser is farther than d0 from the footprint."""
 """Beam directions in the robot frame, for the obstacle term."""
 
 
@@ -157,9 +160,12 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         r = self.cfg.reward
         o = ep.outcome
         reward = r.time + r.progress * (d0 - ep.goal_distance())
-        d = self._clearance()
-        if r.obstacle > 0 and d < r.obstacle_distance:
-            reward -= r.obstacle * (1.0 - d / r.obstacle_distance) ** 2
+        # the term needs the clearance only when some scan point may be within d0 of the
+        # footprint (the nearest reading is checked first, the clearance costs far more)
+        if r.obstacle > 0 and ep.scan.min() <= _LASER_TO_FOOTPRINT + r.obstacle_distance:
+            d = self._clearance()
+            if d < r.obstacle_distance:
+                reward -= r.obstacle * (1.0 - d / r.obstacle_distance) ** 2
         terminated = o.done
         truncated = not terminated and self.decisions >= self.cfg.max_decisions
         if o.success:
