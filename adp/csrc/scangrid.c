@@ -49,11 +49,11 @@ int adp_grid_init(adp_grid *g, const adp_grid_settings *s, adp_err *err) {
     size_t nn = (size_t)n * n;
     g->dist = malloc(nn * sizeof *g->dist);
     g->cell_start = malloc((nn + 1) * sizeof *g->cell_start);
-    g->work = malloc((size_t)(4 * n + 2) * sizeof *g->work); /* dt1d's 3n+1, a row */
+    g->work = malloc((size_t)(5 * n + 2) * sizeof *g->work); /* dt1d's 3n+1, two rows */
     g->iwork = malloc((size_t)(n + 1) * sizeof *g->iwork);
     g->cols = malloc((size_t)n * sizeof *g->cols);
     g->inv2 = malloc((size_t)(n + 1) * sizeof *g->inv2);
-    g->span = malloc((size_t)2 * n * sizeof *g->span);
+    g->span = malloc((size_t)3 * n * sizeof *g->span);
     if (!g->dist || !g->cell_start || !g->work || !g->iwork || !g->cols || !g->inv2 || !g->span) {
         adp_grid_free(g);
         return adp_fail(err, "out of memory for a %d x %d grid", n, n);
@@ -82,36 +82,36 @@ void adp_grid_free(adp_grid *g) {
     memset(g, 0, sizeof *g);
 }
 
-/* Felzenszwalb-Huttenlocher 1-D squared distance transform of one contiguous row f (length
- * n) in place: out[q] = min_p (q - p)^2 + f[p] over the nc >= 1 parabolas p = cols[0] <
- * cols[1] < ... (the columns that hold an endpoint: the others carry f = BIG^2, which no
- * finite parabola ever loses to, so leaving them out changes no value).  work needs 3n+1
- * doubles, v n+1 ints, inv2
- * holds 1/(2k); columns q0..q1 of the row end up holding the distances, sqrt(out) * res (the
- * others are left as scratch): the parabola intersections are only compared with each other and with the
- * integer q, and at an exact tie both parabolas give the same value, so multiplying by the
- * reciprocal instead of dividing leaves the (integer-valued) result exact. */
-static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v,
-                 const double *inv2, double res, int q0, int q1) {
+/* Felzenszwalb-Huttenlocher 1-D squared distance transform of one row over its nc >= 1
+ * parabolas: out[q] = min_t (q - cols[t])^2 + f[t], where cols[0] < cols[1] < ... are the
+ * columns that hold an endpoint and f[t] the squared column distance at column cols[t] (the
+ * other columns carry f = BIG^2, which no finite parabola ever loses to, so leaving them
+ * out changes no value).  Only columns q0..q1 of out are written: sqrt(out) * res.  work
+ * needs 3n+1 doubles, v nc ints, inv2 holds 1/(2k).  The parabola intersections are only
+ * compared with each other and with the integer q, and at an exact tie both parabolas give
+ * the same value, so multiplying by the reciprocal instead of dividing leaves the
+ * (integer-valued) result exact. */
+static void dt1d(const double *f, int n, const int *cols, int nc, double *work, int *v,
+                 const double *inv2, double res, int q0, int q1, double *out) {
     double *z = work, *d = work + n + 1, *g = work + 2 * n + 1;
-    /* g[p] = f[p] + p^2, the parabola offsets (exact: integers below 2^53) */
-    for (int t = 0; t < nc; t++) g[cols[t]] = f[cols[t]] + (double)cols[t] * cols[t];
+    /* g[t] = f[t] + p^2, the parabola offsets (exact: integers below 2^53) */
+    for (int t = 0; t < nc; t++) g[t] = f[t] + (double)cols[t] * cols[t];
     int k = 0;
-    v[0] = cols[0];
+    v[0] = 0;
     z[0] = -INFINITY;
     z[1] = INFINITY;
     for (int t = 1; t < nc; t++) {
         const int q = cols[t];
-        const double fq = g[q];
-        int p = v[k];
-        double s = (fq - g[p]) * inv2[q - p];
+        const double fq = g[t];
+        int u = v[k];
+        double s = (fq - g[u]) * inv2[q - cols[u]];
         while (s <= z[k]) {
             k--;
-            p = v[k];
-            s = (fq - g[p]) * inv2[q - p];
+            u = v[k];
+            s = (fq - g[u]) * inv2[q - cols[u]];
         }
         k++;
-        v[k] = q;
+        v[k] = t;
         z[k] = s;
         z[k + 1] = INFINITY;
     }
@@ -123,15 +123,15 @@ static void dt1d(double *f, int n, const int *cols, int nc, double *work, int *v
         const double zb = z[j + 1];
         int qb = zb >= (double)(n - 1) ? n - 1 : (zb < 0.0 ? -1 : (int)zb);
         if (qb > q1) qb = q1;
-        const int p = v[j];
-        const double fp = f[p];
+        const int p = cols[v[j]];
+        const double fp = f[v[j]];
         for (int q = qa; q <= qb; q++) {
             const double dq = (double)(q - p);
             d[q] = dq * dq + fp;
         }
         if (qb + 1 > qa) qa = qb + 1;
     }
-    for (int q = q0; q <= q1; q++) f[q] = sqrt(d[q]) * res;
+    for (int q = q0; q <= q1; q++) out[q] = sqrt(d[q]) * res;
 }
 
 /* The cells a query point within `reach` metres of the base in x and in y can fall in:
@@ -151,12 +151,15 @@ static void reach_span(const adp_grid *g, double reach, int *lo, int *hi) {
 /* Exact squared Euclidean distance transform in cell units of the occupied cells
  * (g->occ[0..nocc), ascending), square-rooted and scaled, into the window of rows and columns
  * lo..hi of g->dist: first the distance to the nearest occupied cell of the same column, by
- * two sweeps over the window's rows (row-major, so they vectorise) started from the nearest
- * occupied rows above and below the window, then the 1-D parabola transform along every
- * window row over the parabolas of all columns.  The window's values are those of the whole
- * transform (every step works on exact integers, and dt1d's output range does not change
- * which parabola covers a cell); cells outside it are left as they were.  "No obstacle in
- * the column" must stay finite for the parabola intersections: BIG exceeds any true value. */
+ * two sweeps over the window's rows started from the nearest occupied rows above and below
+ * the window, then the 1-D parabola transform along every window row over the parabolas of
+ * all columns.  Only the columns that hold an endpoint (g->cols, ncols of them) have finite
+ * column distances and only they are parabolas, so the sweeps run over them alone, kept
+ * compact at the start of each window row of g->dist until the row is finished.  The
+ * window's values are those of the whole transform (every step works on exact integers, and
+ * dt1d's output range does not change which parabola covers a cell); cells outside it are
+ * left as they were.  "No obstacle in the column" must stay finite for the parabola
+ * intersections: BIG exceeds any true value. */
 static void field(adp_grid *g, int lo, int hi) {
     const int n = g->n;
     const size_t nn = (size_t)n * n;
@@ -169,15 +172,19 @@ static void field(adp_grid *g, int lo, int hi) {
         g->win_hi = n - 1;
         return;
     }
-    const int *occ = g->occ, nocc = g->nocc;
+    const int *occ = g->occ, nocc = g->nocc, *cols = g->cols, nc = g->ncols;
     const double BIG = 2.0 * n + 2.0;
-    /* per column: the last occupied row above the window and the first below it (-1: none) */
-    int *above = g->span, *below = g->span + n;
-    for (int ix = 0; ix < n; ix++) above[ix] = below[ix] = -1;
+    /* per parabola column: its index among them, the last occupied row above the window and
+     * the first below it (-1: none) */
+    int *above = g->span, *below = g->span + n, *pos = g->span + 2 * n;
+    for (int t = 0; t < nc; t++) {
+        pos[cols[t]] = t;
+        above[t] = below[t] = -1;
+    }
     for (int t = 0; t < nocc; t++) {
-        const int iy = occ[t] / n, ix = occ[t] % n;
-        if (iy < lo) above[ix] = iy;
-        else if (iy > hi && below[ix] < 0) below[ix] = iy;
+        const int iy = occ[t] / n, c = pos[occ[t] % n];
+        if (iy < lo) above[c] = iy;
+        else if (iy > hi && below[c] < 0) below[c] = iy;
     }
     /* downward sweep: min(above + 1, BIG), then 0 at the row's occupied cells */
     int t = 0;
@@ -185,38 +192,38 @@ static void field(adp_grid *g, int lo, int hi) {
     for (int iy = lo; iy <= hi; iy++) {
         double *row = D + (size_t)iy * n;
         if (iy == lo) {
-            for (int ix = 0; ix < n; ix++) {
-                const double up = above[ix] >= 0 ? (double)(lo - above[ix]) : BIG;
-                row[ix] = up < BIG ? up : BIG;
+            for (int c = 0; c < nc; c++) {
+                const double up = above[c] >= 0 ? (double)(lo - above[c]) : BIG;
+                row[c] = up < BIG ? up : BIG;
             }
         } else {
             const double *up_row = row - n;
-            for (int ix = 0; ix < n; ix++) {
-                double up = up_row[ix] + 1.0;
-                row[ix] = up < BIG ? up : BIG;
+            for (int c = 0; c < nc; c++) {
+                double up = up_row[c] + 1.0;
+                row[c] = up < BIG ? up : BIG;
             }
         }
         const int end = (iy + 1) * n;
-        for (; t < nocc && occ[t] < end; t++) row[occ[t] - iy * n] = 0.0;
+        for (; t < nocc && occ[t] < end; t++) row[pos[occ[t] - iy * n]] = 0.0;
     }
     /* Upward sweep, from the window's last row to its first, each row then finished while it
      * is in cache: squared, transformed along the row, square-rooted and scaled.  `prev`
      * keeps row iy + 1 as the sweep left it (cell units, not squared); below the window it
      * is the distance to the first occupied row below. */
-    double *prev = g->work + 3 * n + 2;
-    for (int ix = 0; ix < n; ix++) prev[ix] = below[ix] >= 0 ? (double)(below[ix] - hi - 1) : BIG;
+    double *prev = g->work + 3 * n + 2, *sq = g->work + 4 * n + 2;
+    for (int c = 0; c < nc; c++) prev[c] = below[c] >= 0 ? (double)(below[c] - hi - 1) : BIG;
     const double res = g->set.resolution;
     for (int iy = hi; iy >= lo; iy--) {
         double *row = D + (size_t)iy * n;
         if (iy < n - 1) {
-            for (int ix = 0; ix < n; ix++) {
-                double dn = prev[ix] + 1.0, r = row[ix];
-                row[ix] = dn < r ? dn : r;
+            for (int c = 0; c < nc; c++) {
+                double dn = prev[c] + 1.0, r = row[c];
+                row[c] = dn < r ? dn : r;
             }
         }
-        memcpy(prev, row, (size_t)n * sizeof *prev);
-        for (int ix = 0; ix < n; ix++) row[ix] = row[ix] * row[ix];
-        dt1d(row, n, g->cols, g->ncols, g->work, g->iwork, g->inv2, res, lo, hi);
+        memcpy(prev, row, (size_t)nc * sizeof *prev);
+        for (int c = 0; c < nc; c++) sq[c] = row[c] * row[c];
+        dt1d(sq, n, cols, nc, g->work, g->iwork, g->inv2, res, lo, hi, row);
     }
 }
 

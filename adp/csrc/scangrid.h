@@ -38,7 +38,7 @@ typedef struct {
     int ncols;
     int *occ;        /* 3*max_pts: the occupied cells, ascending (the first nocc), scratch */
     int nocc;
-    int *span;       /* 2n scratch of the distance transform */
+    int *span;       /* 3n scratch of the distance transform */
     int win_lo, win_hi; /* dist holds the distance field in rows and columns win_lo..win_hi */
     double *trig;    /* 2*max_pts: cos, sin of each beam of the layout below */
     int trig_n;      /* beams in the table (0: none) */
