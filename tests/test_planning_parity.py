@@ -250,3 +250,17 @@ def test_noise_streams_are_pinned(kind):
     normals = noise[:, 1:] if kind == "ddp" else noise  # DDP's first row holds uniforms
     assert abs(normals.mean()) < 0.02 and abs(normals.std() - 1.0) < 0.02
     assert hashlib.sha256(noise.tobytes()).hexdigest()[:16] == PINNED_NOISE[kind]
+
+
+@pytest.mark.parametrize("kind", ["mppi", "log_mppi", "ddp", "dwa"])
+def test_a_plan_is_the_same_whether_or_not_it_returns_its_samples(kind):
+    # MPPI stores the samples' trajectories only when they are asked for
+    _, grid, _ = _world(9)
+    runs = []
+    for want in (False, True, False):
+        planner = make_planner(kind, seed=4)
+        res = [planner.plan(grid, (2.5, 0.3), (0.6, 0.2), SCHEDS["ddp20"], return_samples=want)
+               for _ in range(3)]  # fmt: skip
+        runs.append([(r.v, r.w, r.best_index, r.costs.tobytes(), r.best_trajectory.tobytes())
+                     for r in res])  # fmt: skip
+    assert runs[0] == runs[1] == runs[2]

@@ -482,7 +482,7 @@ static PyObject *Planner_plan(PlannerObject *self, PyObject *args, PyObject *kw)
     if (adp_grid_cover_for(grid, adp_plan_reach(P, (const double *)dtv.buf, N, a.v0, a.v_max)) < 0)
         goto done;
     adp_plan_in in = {grid->g.built ? &grid->g : NULL, a.gx, a.gy, a.v0, a.w0, a.prev_v, a.prev_w, a.v_max,
-                      (const double *)dtv.buf, N, nv.buf, ev.buf, M};
+                      (const double *)dtv.buf, N, nv.buf, ev.buf, M, sv.buf != NULL};
     adp_plan_out out;
     adp_err e;
     int rc;
@@ -719,7 +719,7 @@ static PyObject *py_evaluate(PyObject *self, PyObject *args, PyObject *kw) {
         goto done;
     if (adp_grid_cover_for(grid, INFINITY) < 0) goto done;
     adp_plan_in in = {&grid->g, a.gx, a.gy, a.v0, a.w0, a.prev_v, a.prev_w, a.v_max,
-                      (const double *)dtv.buf, (int)N, NULL, NULL, 0};
+                      (const double *)dtv.buf, (int)N, NULL, NULL, 0, 1};
     adp_eval_ctx ctx;
     adp_make_ctx(&s, &in, &ctx);
     long checks = 0;

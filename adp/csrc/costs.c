@@ -3,6 +3,7 @@
 #include "costs.h"
 #include "lanes.h"
 #include <math.h>
+#include <stddef.h>
 
 static inline double costmap_value(const adp_eval_ctx *ctx, double d) {
     if (d <= ctx->r_inscribed) return 1.0;
@@ -31,7 +32,7 @@ int adp_eval_sample(const adp_eval_ctx *ctx, const double *u, double *traj, doub
     const adp_cost_settings *cs = ctx->cs;
     const int N = ctx->N;
     adp_pose p = {0.0, 0.0, 0.0, ctx->v0, ctx->w0, 1.0, 0.0};
-    adp_pose_store(&p, traj);
+    if (traj) adp_pose_store(&p, traj);
     int collided = 0;
     long nchecks = 0, nposes = 0;
     double dmin = ADP_FAR, free_sum = 0.0, cm_sum = 0.0, ang = 0.0, smooth = 0.0;
@@ -44,7 +45,7 @@ int adp_eval_sample(const adp_eval_ctx *ctx, const double *u, double *traj, doub
         pw = uw;
         const adp_pose q = p; /* start of the step */
         adp_step(ctx->lim, ctx->v_max, &p, uv, uw, h);
-        adp_pose_store(&p, traj + (long)(i + 1) * ADP_TRAJ_COLS);
+        if (traj) adp_pose_store(&p, traj + (long)(i + 1) * ADP_TRAJ_COLS);
         ang += fabs(p.w) * h;
         const double dx = p.x - q.x, dy = p.y - q.y, dyaw = p.yaw - q.yaw;
         int n = cs->checks_per_step;
@@ -127,9 +128,10 @@ ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const 
     double cm_sum[4] = {0.0, 0.0, 0.0, 0.0}, hit[4];
     int hit_any[4] = {0, 0, 0, 0};
     long nchecks = 0, nposes = 0;
+    const int store = traj != NULL;
     for (int l = 0; l < 4; l++) {
         adp_pose p0 = {0.0, 0.0, 0.0, ctx->v0, ctx->w0, 1.0, 0.0};
-        adp_pose_store(&p0, traj[l]);
+        if (store) adp_pose_store(&p0, traj[l]);
         hit[l] = ctx->T;
     }
     double t = 0.0;
@@ -159,12 +161,14 @@ ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const 
         /* one check per step, at the knot */
         v4d d;
         for (int l = 0; l < 4; l++) {
-            double *row = traj[l] + (long)(i + 1) * ADP_TRAJ_COLS;
-            row[0] = X[l];
-            row[1] = Y[l];
-            row[2] = YAW[l];
-            row[3] = V[l];
-            row[4] = W[l];
+            if (store) {
+                double *row = traj[l] + (long)(i + 1) * ADP_TRAJ_COLS;
+                row[0] = X[l];
+                row[1] = Y[l];
+                row[2] = YAW[l];
+                row[3] = V[l];
+                row[4] = W[l];
+            }
             d[l] = adp_grid_dist(g, X[l], Y[l]);
         }
         dmin = SEL(d < dmin, d, dmin);
@@ -205,7 +209,8 @@ void adp_eval_sample4(const adp_eval_ctx *ctx, const double *const u[4], double 
     }
 #endif
     for (int l = 0; l < 4; l++)
-        collided[l] = (unsigned char)adp_eval_sample(ctx, u[l], traj[l], critics[l], t_hit + l, checks);
+        collided[l] = (unsigned char)adp_eval_sample(ctx, u[l], traj ? traj[l] : NULL, critics[l],
+                                                     t_hit + l, checks);
 }
 
 void adp_normalise(const double *critics, const unsigned char *collided, int K,

@@ -116,7 +116,7 @@ int adp_plan_mppi(adp_planner *P, const adp_plan_in *in, adp_plan_out *out) {
                 }
                 adp_apply_hold(u, hold);
             }
-            adp_eval_block(P, &ctx, k0, nk, &checks);
+            adp_eval_block(P, &ctx, k0, nk, in->keep_samples, &checks);
         }
         adp_normalise(P->critics, P->collided, K, &P->s.weights, P->cost);
         out->rollout_steps += (long)K * N;

@@ -193,7 +193,8 @@ void adp_window(const adp_planner *P, const adp_plan_in *in, double *vlo, double
     if (*wlo > *whi) *wlo = *whi = adp_clamp(in->w0, -l->w_max, l->w_max);
 }
 
-void adp_eval_block(adp_planner *P, const adp_eval_ctx *ctx, int k0, int nk, long *checks) {
+void adp_eval_block(adp_planner *P, const adp_eval_ctx *ctx, int k0, int nk, int keep_traj,
+                    long *checks) {
     const int N = ctx->N;
     if (nk == 4) {
         const double *u[4];
@@ -203,18 +204,21 @@ void adp_eval_block(adp_planner *P, const adp_eval_ctx *ctx, int k0, int nk, lon
             traj[l] = P->traj + (long)(k0 + l) * (N + 1) * ADP_TRAJ_COLS;
             crit[l] = P->critics + (long)(k0 + l) * ADP_N_CRITICS;
         }
-        adp_eval_sample4(ctx, u, traj, crit, P->t_hit + k0, P->collided + k0, checks);
+        adp_eval_sample4(ctx, u, keep_traj ? traj : NULL, crit, P->t_hit + k0, P->collided + k0,
+                         checks);
         return;
     }
     for (int k = k0; k < k0 + nk; k++)
         P->collided[k] = (unsigned char)adp_eval_sample(
-            ctx, P->ctrl + (long)k * N * 2, P->traj + (long)k * (N + 1) * ADP_TRAJ_COLS,
+            ctx, P->ctrl + (long)k * N * 2,
+            keep_traj ? P->traj + (long)k * (N + 1) * ADP_TRAJ_COLS : NULL,
             P->critics + (long)k * ADP_N_CRITICS, P->t_hit + k, checks);
 }
 
 void adp_eval_all(adp_planner *P, const adp_eval_ctx *ctx, int K, adp_plan_out *out) {
     long checks = 0;
-    for (int k0 = 0; k0 < K; k0 += 4) adp_eval_block(P, ctx, k0, K - k0 < 4 ? K - k0 : 4, &checks);
+    for (int k0 = 0; k0 < K; k0 += 4)
+        adp_eval_block(P, ctx, k0, K - k0 < 4 ? K - k0 : 4, 1, &checks);
     adp_normalise(P->critics, P->collided, K, &P->s.weights, P->cost);
     out->rollout_steps += (long)K * ctx->N;
     out->collision_checks += checks;

@@ -56,6 +56,8 @@ typedef struct {
     const double *noise;    /* optional injected noise (see adp_planner_noise_shape) */
     const double *extra;    /* DDP: n_extra rows of (v, w, sigma_v, sigma_w) */
     int n_extra;
+    int keep_samples;       /* MPPI / Log-MPPI: store every sample's trajectory (for the
+                             * caller); they are not read otherwise */
 } adp_plan_in;
 
 typedef struct {

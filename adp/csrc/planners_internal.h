@@ -40,9 +40,11 @@ void adp_window(const adp_planner *P, const adp_plan_in *in, double *vlo, double
 /* Score samples 0..K-1 of P->ctrl into traj/critics/collided/cost (normalised, no collision
  * handling) and count into out. */
 void adp_eval_all(adp_planner *P, const adp_eval_ctx *ctx, int K, adp_plan_out *out);
-/* Score samples k0 .. k0 + nk - 1 (nk <= 4) from P->ctrl into P->traj, P->critics, P->t_hit
- * and P->collided (four at once by adp_eval_sample4); adds their checks to *checks. */
-void adp_eval_block(adp_planner *P, const adp_eval_ctx *ctx, int k0, int nk, long *checks);
+/* Score samples k0 .. k0 + nk - 1 (nk <= 4) from P->ctrl into P->critics, P->t_hit,
+ * P->collided and, with keep_traj, P->traj (four at once by adp_eval_sample4); adds their
+ * checks to *checks. */
+void adp_eval_block(adp_planner *P, const adp_eval_ctx *ctx, int k0, int nk, int keep_traj,
+                    long *checks);
 /* Fill the best trajectory with a standing-still rollout (no feasible sample). */
 void adp_stop_trajectory(adp_planner *P, const adp_eval_ctx *ctx, adp_plan_out *out);
 /* Number of leading steps that start within the control period (>= 1): a command sequence
