@@ -134,6 +134,20 @@ def reference_step(sim: Simulation, seconds: float) -> None:
     sim.sim_time += n * sim.dt
 
 
+def weave(s: Simulation, plain: bool = False) -> tuple[np.ndarray, int]:
+    """From the perturbed start on into the field, weaving, until well after a collision:
+    the poses and the cycle of the first collision (-1: none)."""
+    s.reset(seed=3, perturb=True)
+    poses, hit = [], -1
+    for k in range(160):
+        s.command(1.5 if k % 40 < 30 else 0.4, 1.5 * math.sin(0.11 * k))
+        reference_step(s, 0.05) if plain else s.step(0.05)
+        poses.append(s.pose())
+        if hit < 0 and s.in_collision():
+            hit = k
+    return np.array(poses), hit
+
+
 def test_step_equals_the_plain_loop_bit_for_bit(barn_dir) -> None:
     """The targets sent only when they change and the contact screen change nothing: through
     an official world, into obstacles, the poses and the collision step are the plain loop's."""
@@ -142,15 +156,24 @@ def test_step_equals_the_plain_loop_bit_for_bit(barn_dir) -> None:
     for plain in (False, True):
         with Simulation() as s:
             s.load_world(grid)
-            s.reset(seed=3, perturb=True)
-            poses, hit = [], -1
-            for k in range(160):  # on into the field, weaving, until well after a collision
-                s.command(1.5 if k % 40 < 30 else 0.4, 1.5 * math.sin(0.11 * k))
-                reference_step(s, 0.05) if plain else s.step(0.05)
-                poses.append(s.pose())
-                if hit < 0 and s.in_collision():
-                    hit = k
-            runs.append((np.array(poses), hit))
+            runs.append(weave(s, plain))
+    (a, hit_a), (b, hit_b) = runs
+    assert hit_a >= 0 and hit_a == hit_b
+    np.testing.assert_array_equal(a, b)
+
+
+def test_cylinders_moved_into_a_new_world_act_as_new_ones(barn_dir) -> None:
+    """The pool's asleep cylinders, moved into the next world, collide with the robot as those
+    of a simulation that loads only that world."""
+    first, grid = read_world(barn_dir, 200).grid, read_world(barn_dir, 55).grid
+    runs = []
+    for before in (first, None):
+        with Simulation() as s:
+            if before is not None:
+                s.load_world(before)
+                weave(s)  # an episode in the first world, then the pool moves
+            s.load_world(grid)
+            runs.append(weave(s))
     (a, hit_a), (b, hit_b) = runs
     assert hit_a >= 0 and hit_a == hit_b
     np.testing.assert_array_equal(a, b)

@@ -2,10 +2,11 @@
 
 A collision is any contact between the robot and a body other than the ground.  pybullet fills
 its contact list during stepSimulation, so `touching` reports the contacts of the last physics
-step.  Bullet keeps contact points only for shapes closer than its contact threshold (0.02 m),
-so when no obstacle comes within SCREEN_RADIUS of the base (RayIndex.clear, a fraction of the
-cost of reading the list) the robot touches nothing but the ground and the list need not be
-read.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
+step.  Bullet finds a step's contacts at the poses the step starts from, before it moves the
+bodies, and keeps contact points only for shapes closer than its contact threshold (0.02 m):
+so when no obstacle comes within SCREEN_RADIUS of the base at the start of a step
+(RayIndex.clear, a fraction of the cost of reading the list), the list after that step holds
+nothing but the ground and need not be read.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
 and wheels) against the cylinder circles; it is conservative by at most the wheel corners and
 is meant for quick screening, e.g. of start poses, not as the episode's verdict.
 """
@@ -21,8 +22,9 @@ from adp.sim.jackal import BOUND_RADIUS, OUTLINE_HALF
 from adp.worlds import geometry
 
 SCREEN_RADIUS = BOUND_RADIUS + 0.1
-"""Obstacles farther than this from the base (m) cannot touch the robot: its bounding radius
-plus five times Bullet's contact threshold."""
+"""Obstacles farther than this from the base at the start of a step (m) are not in its contact
+list: the robot's bounding radius plus five times Bullet's contact threshold, whatever the
+physics rate."""
 
 
 def touching(client: int, robot: int, ground: int) -> bool:

@@ -130,18 +130,21 @@ class Simulation:
         # obstacles far from the base: no contact list to read (see adp.sim.contacts)
         clear = self.laser.index.clear if self.laser is not None else None
         t0 = time.perf_counter_ns()
-        _, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+        pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
         for _ in range(n):
             wheels = self.drive.update(self.dt)
             if wheels != self._wheel_targets:  # the motors keep their targets
                 jackal.set_wheel_targets(c, r, *wheels)
                 self._wheel_targets = wheels
             jackal.impose_twist(c, r, p.getEulerFromQuaternion(orn)[2])
+            # Bullet finds a step's contacts before it moves the bodies: screen the pose the
+            # step started from
+            x, y = pos[0], pos[1]
             p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
             if (
                 not self.collided
-                and (clear is None or not clear(pos[0], pos[1], contacts.SCREEN_RADIUS))
+                and (clear is None or not clear(x, y, contacts.SCREEN_RADIUS))
                 and contacts.touching(c, r, g)
             ):
                 self.collided = True

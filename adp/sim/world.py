@@ -49,8 +49,9 @@ def create_ground(client: int) -> int:
 SLEEP = p.ACTIVATION_STATE_SLEEP | p.ACTIVATION_STATE_DISABLE_WAKEUP
 """Activation state of the static cylinders: Bullet revisits every awake body each step (its
 bounding box and broadphase entry, pybullet's change notifications) although a static one never
-moves; asleep, and never woken by the robot's contacts, they are skipped, and contacts with them
-are computed as before (the robot is awake)."""
+moves; asleep they are skipped (contacts do not wake a static body), and contacts with them are
+computed as before (the robot is awake).  Moving one (place) updates its bounding box all the
+same: tests collide with moved cylinders and cast pybullet's rays at them."""
 
 
 class CylinderPool:
