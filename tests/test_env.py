@@ -29,6 +29,40 @@ def test_registered_on_import(generated_worlds) -> None:
         env.close()
 
 
+def test_obstacle_term_equals_the_rule_on_the_clearance(generated_worlds) -> None:
+    """The term skips the clearance when the nearest reading is far: on scans far, near and
+    at the bound it equals obstacle * (1 - d/d0)^2 for d < d0 computed on every scan."""
+    from adp.envs import nav_env
+    from adp.sim import laser
+
+    env = make(generated_worlds)
+    try:
+        env.reset(seed=0)
+        r = env.cfg.reward
+        rng = np.random.default_rng(2)
+        bound = nav_env._LASER_TO_FOOTPRINT + r.obstacle_distance
+        applied = 0
+        for case in range(300):
+            ranges = rng.uniform(0.1, 3.0, laser.N_BEAMS)
+            if case % 3 == 0:  # everything beyond the bound, some of it just beyond
+                ranges = bound + rng.uniform(1e-9, 0.05, laser.N_BEAMS)
+            elif case % 3 == 1:  # a cluster of points touching the footprint's side
+                k = rng.integers(0, laser.N_BEAMS - 20)
+                ranges[k : k + 20] = rng.uniform(0.18, 0.30, 20)
+            env.episode.scan = ranges
+            d = env._clearance()
+            want = (
+                r.obstacle * (1.0 - d / r.obstacle_distance) ** 2
+                if d < r.obstacle_distance
+                else 0.0
+            )
+            assert env._obstacle_term() == want, case
+            applied += want > 0
+        assert applied > 20  # the term does apply in the near cases
+    finally:
+        env.close()
+
+
 def test_passes_gymnasium_env_checker(generated_worlds) -> None:
     # Wall-clock planner timings are the only non-reproducible part of an info.
     env = make(generated_worlds, measure_time=False)

@@ -48,10 +48,10 @@ DIST_SCALE = 10.0
 HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
 """Footprint half extents (m) for the obstacle term's clearance."""
 _COS, _SIN = np.cos(laser.ANGLES), np.sin(laser.ANGLES)
+"""Beam directions in the robot frame, for the obstacle term."""
 _LASER_TO_FOOTPRINT = math.hypot(HALF_LENGTH - jackal.LASER_OFFSET_X, HALF_WIDTH)
 """The farthest point of the footprint from the laser (m): a scan point farther than this plus
 d0 from the laser is farther than d0 from the footprint."""
-"""Beam directions in the robot frame, for the obstacle term."""
 
 
 class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -159,13 +159,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.last_choice = choice
         r = self.cfg.reward
         o = ep.outcome
-        reward = r.time + r.progress * (d0 - ep.goal_distance())
-        # the term needs the clearance only when some scan point may be within d0 of the
-        # footprint (the nearest reading is checked first, the clearance costs far more)
-        if r.obstacle > 0 and ep.scan.min() <= _LASER_TO_FOOTPRINT + r.obstacle_distance:
-            d = self._clearance()
-            if d < r.obstacle_distance:
-                reward -= r.obstacle * (1.0 - d / r.obstacle_distance) ** 2
+        reward = r.time + r.progress * (d0 - ep.goal_distance()) - self._obstacle_term()
         terminated = o.done
         truncated = not terminated and self.decisions >= self.cfg.max_decisions
         if o.success:
@@ -205,6 +199,19 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         tail = [v / V_SCALE, w / W_SCALE, *goals]
         obs = np.concatenate([scan, self.prev_action, np.clip(tail, -1.0, 1.0)])
         return obs.astype(np.float32)
+
+    def _obstacle_term(self) -> float:
+        """obstacle * (1 - d/d0)^2 when the clearance d is below d0, else 0.  The clearance is
+        needed only when some scan point may be within d0 of the footprint: a reading beyond
+        the laser's reach of the footprint plus d0 cannot be, so the nearest reading is
+        checked first (the clearance costs far more)."""
+        r = self.cfg.reward
+        if not (
+            r.obstacle > 0 and self.episode.scan.min() <= _LASER_TO_FOOTPRINT + r.obstacle_distance
+        ):
+            return 0.0
+        d = self._clearance()
+        return r.obstacle * (1.0 - d / r.obstacle_distance) ** 2 if d < r.obstacle_distance else 0.0
 
     def _clearance(self) -> float:
         """Mean footprint clearance (m) of the nearest scan points (the obstacle term's d)."""
