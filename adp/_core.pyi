@@ -16,6 +16,9 @@ from typing import final  # noqa: E402  (kept inside the planner section of this
 
 MAX_STEPS: int
 N_CRITICS: int
+VECTOR_LANES: bool
+"""True when this CPU runs the four-samples-at-once AVX2 code (adp/csrc/lanes.h); else the
+planners score sample by sample, with the same results."""
 
 def schedule_uniform(T: float, N: int) -> bytes:
     """N float64 intervals of T/N; ValueError naming T or N."""

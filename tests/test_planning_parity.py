@@ -193,6 +193,14 @@ def _evaluate_one_by_one(planner, grid, controls, dt, goal, state, prev, vmax):
     return out
 
 
+def _cpu_has_avx2() -> bool:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return platform.machine() == "x86_64" and " avx2" in f.read()
+    except OSError:
+        return False
+
+
 @pytest.mark.parametrize(
     "kind, sched, checks",
     [
@@ -205,6 +213,8 @@ def _evaluate_one_by_one(planner, grid, controls, dt, goal, state, prev, vmax):
     ],
 )
 def test_four_lane_scoring_is_bit_for_bit_the_scalar_one(kind, sched, checks):
+    if _cpu_has_avx2():  # else both sides score sample by sample
+        assert _core.VECTOR_LANES
     dt = SCHEDS[sched]
     settings = {"collision": CollisionSettings(checks_per_step=checks)}
     if kind in ("mppi", "log_mppi"):  # an odd sample count leaves a partial block of four

@@ -157,7 +157,8 @@ static void reach_span(const adp_grid *g, double reach, int *lo, int *hi) {
  * column distances and only they are parabolas, so the sweeps run over them alone, kept
  * compact at the start of each window row of g->dist until the row is finished.  The
  * window's values are those of the whole transform (every step works on exact integers, and
- * dt1d's output range does not change which parabola covers a cell); cells outside it are
+ * dt1d's output range does not change which parabola covers a cell); the other cells of the
+ * window's rows hold scratch (the compact column distances among them), rows outside it are
  * left as they were.  "No obstacle in the column" must stay finite for the parabola
  * intersections: BIG exceeds any true value. */
 static void field(adp_grid *g, int lo, int hi) {
