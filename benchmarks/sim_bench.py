@@ -2,7 +2,9 @@
 
 Runs MPPI-DDP (the MPPI planner on the DDP schedule T = 2, N = 20, p = 1.7, the decremental
 mode's constant initial action) at 1.5 m/s over 20 official BARN worlds spread over the index
-range, three passes over them (the headline is the median pass; the parts add up all), through ``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
+range, five passes over them (the headline is the median pass, which a busy moment of a shared
+machine moves less than the total; the parts add up all), through
+``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
 reports the real-time factor (simulated seconds per wall second) with the wall time split into:
 
 - physics: drive, stepSimulation and contact checks (``Simulation.timers()``);
@@ -243,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="5 worlds instead of 20, one pass")
     ap.add_argument(
-        "--repeats", type=int, default=3, help="passes over the worlds (default 3; --quick: 1)"
+        "--repeats", type=int, default=5, help="passes over the worlds (default 5; --quick: 1)"
     )
     ap.add_argument(
         "--json", type=Path, default=REPO / "results/bench/sim.json", help="output JSON path"
