@@ -43,6 +43,17 @@ def _world(seed: int):
     return scan, ScanGrid().build(scan), ref.build_grid(scan)
 
 
+def _eval_buffers(K: int, N: int) -> dict[str, np.ndarray]:
+    """The output buffers of _core.evaluate for K samples of N steps."""
+    return {
+        "trajectories": np.empty((K, N + 1, 5)),
+        "critics": np.empty((K, 7)),
+        "collided": np.empty(K, np.uint8),
+        "costs": np.empty(K),
+        "hit_times": np.empty(K),
+    }
+
+
 def _scoring(cfg: PlannerConfig) -> ref.Scoring:
     return ref.Scoring(cfg.limits, cfg.footprint, cfg.collision, cfg.costs, cfg.resolved_weights())
 
@@ -60,13 +71,7 @@ def test_scoring_matches_reference(sched, kind):
     rng = np.random.default_rng(7)
     K, N = 120, len(dt)
     u = np.stack([rng.uniform(0, 2, (K, N)), rng.uniform(-3, 3, (K, N))], axis=2)
-    out = {
-        "trajectories": np.empty((K, N + 1, 5)),
-        "critics": np.empty((K, 7)),
-        "collided": np.empty(K, np.uint8),
-        "costs": np.empty(K),
-        "hit_times": np.empty(K),
-    }
+    out = _eval_buffers(K, N)
     steps, checks = _core.evaluate(
         kind, cfg.core_dict(), grid.core, u, dt, 2.5, -0.4, 0.4, 0.2, 0.5, 0.0, 1.8, **out
     )
@@ -181,13 +186,7 @@ def _evaluate_one_by_one(planner, grid, controls, dt, goal, state, prev, vmax):
     """_core.evaluate scores each sample alone (adp_eval_sample): the reference of the
     planners' four-samples-at-once scoring (adp_eval_sample4)."""
     K, N = controls.shape[0], len(dt)
-    out = {
-        "trajectories": np.empty((K, N + 1, 5)),
-        "critics": np.empty((K, 7)),
-        "collided": np.empty(K, np.uint8),
-        "costs": np.empty(K),
-        "hit_times": np.empty(K),
-    }
+    out = _eval_buffers(K, N)
     _core.evaluate(planner.kind, planner.config.core_dict(), grid.core,
                    np.ascontiguousarray(controls), dt, *goal, *state, *prev, vmax, **out)  # fmt: skip
     return out
