@@ -113,9 +113,9 @@ static inline __attribute__((always_inline)) void sincos4(const v4d *xp, v4d *s,
             }
 }
 
-ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
-                  double *const critics[4], double *t_hit, unsigned char *collided,
-                  long *checks) {
+ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const u[4],
+                                   double *const traj[4], double *const critics[4], double *t_hit,
+                                   unsigned char *collided, long *checks) {
     const adp_grid *g = ctx->grid;
     const adp_cost_settings *cs = ctx->cs;
     const adp_limits *lim = ctx->lim;

@@ -1,8 +1,8 @@
 /* Four doubles at a time: GCC vector extensions compiled for AVX2, for loops whose results
  * must equal the scalar code's bit for bit.  Elementwise +, -, *, / and comparisons round and
- * compare exactly as scalar doubles do, and without FMA (AVX2 alone does not enable it, and
- * -std=c11 forbids contracting anyway) no product is fused into a sum; selects replace the
- * scalar code's ternaries.  Available on x86-64 (ADP_LANES); a function using it is marked
+ * compare exactly as scalar doubles do, and no product is fused into a sum (AVX2 alone does
+ * not enable FMA, and the build passes -ffp-contract=off); selects replace the scalar code's
+ * ternaries.  Available on x86-64 (ADP_LANES); a function using it is marked
  * ADP_LANES_TARGET and called only when adp_lanes_available() -- emulated in pairs of SSE2
  * registers the vectors were slower than the scalar loops (measured), so CPUs without AVX2
  * run those. */

@@ -98,9 +98,9 @@ static void walk_init(walk *w, int nx, int ny, double u0, double v0, double u1, 
 
 /* Mark the current cell free and move to the next one: along u while the parametric
  * distance to its next boundary is the smaller, along the other axis once one has arrived
- * (forcing it keeps rounding from overshooting).  Written as selects, not branches: along a
- * diagonal beam the choice alternates unpredictably.  A macro over plain locals, so that
- * several walks in lockstep keep their state in registers. */
+ * (forcing it keeps rounding from overshooting).  A macro over plain locals, so that several
+ * walks in lockstep keep their state in registers.  (The compiler turns the selects into a
+ * branch; a version with masks instead, and one on AVX2 vectors, measured no faster.) */
 #define WALK_STEP(m, upd, k, ni, nj, tmu, tmv, dk_i, dk_j, tdu, tdv)                       \
     do {                                                                                   \
         (upd) += mark_free((m), (k));                                                      \
