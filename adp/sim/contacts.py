@@ -6,9 +6,10 @@ step.  Bullet finds a step's contacts at the poses the step starts from, before 
 bodies, and keeps contact points only for shapes closer than its contact threshold (0.02 m):
 so when no obstacle comes within SCREEN_RADIUS of the base at the start of a step
 (RayIndex.clear, a fraction of the cost of reading the list), the list after that step holds
-nothing but the ground and need not be read.  `outline_hits` tests the robot's outline seen from above (a rectangle covering chassis
-and wheels) against the cylinder circles; it is conservative by at most the wheel corners and
-is meant for quick screening, e.g. of start poses, not as the episode's verdict.
+nothing but the ground and need not be read.  `outline_hits` tests the robot's outline seen
+from above (a rectangle covering chassis and wheels) against the cylinder circles; it is
+conservative by at most the wheel corners and is meant for quick screening, e.g. of start
+poses, not as the episode's verdict.
 """
 
 from __future__ import annotations

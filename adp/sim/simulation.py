@@ -127,6 +127,7 @@ class Simulation:
             raise ValueError(f"step seconds must be finite and > 0, got {seconds!r}")
         n = max(1, int(round(seconds * self.physics_hz)))
         c, r, g = self.client, self.robot, self.ground
+        self._pose = None  # until the steps are done
         # obstacles far from the base: no contact list to read (see adp.sim.contacts)
         clear = self.laser.index.clear if self.laser is not None else None
         t0 = time.perf_counter_ns()
