@@ -776,11 +776,7 @@ int adp_bind_planner(PyObject *m) {
     if (PyModule_AddFunctions(m, planner_functions) < 0) return -1;
     if (PyModule_AddIntConstant(m, "MAX_STEPS", ADP_MAX_STEPS) < 0) return -1;
     if (PyModule_AddIntConstant(m, "N_CRITICS", ADP_N_CRITICS) < 0) return -1;
-#ifdef ADP_LANES
-    const int lanes = adp_lanes_available();
-#else
-    const int lanes = 0;
-#endif
-    if (PyModule_AddObject(m, "VECTOR_LANES", PyBool_FromLong(lanes)) < 0) return -1;
+    if (PyModule_AddObject(m, "VECTOR_LANES", PyBool_FromLong(adp_lanes_available())) < 0)
+        return -1;
     return 0;
 }

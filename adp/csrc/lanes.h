@@ -25,6 +25,8 @@ typedef __typeof__((v4d){0} < (v4d){0}) v4m; /* lane masks: all ones or zero */
 /* 1 if this CPU runs ADP_LANES_TARGET code (it reads the CPU model libgcc filled in at load
  * time). */
 static inline int adp_lanes_available(void) { return __builtin_cpu_supports("avx2"); }
+#else
+static inline int adp_lanes_available(void) { return 0; }
 #endif
 
 #endif
