@@ -5,6 +5,7 @@ on), and the learner's drain of the actors' last episodes after the STOP file.""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -95,20 +96,36 @@ def test_learner_stopped_by_file_takes_in_the_actors_last_episodes(
     assert rd.ready_episodes() == []
 
 
-@pytest.mark.slow
-def test_eval_stops_after_the_runs_in_flight_and_resumes(
-    tmp_path: Path, generated_worlds: Path
-) -> None:
-    # SLURM's time-limit signal (passed on by the job script) reaches `adp eval`: it starts no
-    # new run, records those in flight, exits 0 (so the job requeues), and the rerun goes on.
-    out = tmp_path / "r.jsonl"
-    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
-            "--max-speed", "2.0", "--runs", "4", "--workers", "2", "--out", str(out)]  # fmt: skip
+def _eval_workers(pid: int) -> list[int]:
+    """The worker processes of the `adp eval` process `pid` (not its resource tracker)."""
+    kids = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    return [int(k) for k in kids if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes()]
+
+
+def _start_eval(args: list[str], out: Path) -> subprocess.Popen[str]:
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or not out.read_text().strip()):
         time.sleep(0.2)
     assert out.exists(), "no run recorded within 2 minutes"
+    return p
+
+
+@pytest.mark.slow
+def test_eval_stops_after_the_runs_in_flight_and_resumes(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    # SLURM's time-limit signal (passed on by the job script) reaches `adp eval`, and a cancel's
+    # SIGTERM every process of the job: it starts no new run, records those in flight (the
+    # workers outlive the signal), exits 0 (so the job requeues), and the rerun goes on.
+    out = tmp_path / "r.jsonl"
+    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
+            "--max-speed", "2.0", "--runs", "4", "--workers", "2", "--out", str(out)]  # fmt: skip
+    p = _start_eval(args, out)
+    workers = _eval_workers(p.pid)
+    assert len(workers) == 2
+    for w in workers:
+        os.kill(w, signal.SIGTERM)
     p.send_signal(signal.SIGUSR1)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
@@ -120,6 +137,32 @@ def test_eval_stops_after_the_runs_in_flight_and_resumes(
     assert rerun.returncode == 0, rerun.stderr
     keys = [(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())]
     assert len(keys) == 24 and len(set(keys)) == 24
+
+
+@pytest.mark.slow
+def test_eval_whose_worker_dies_stops_with_the_run_named_and_resumes(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    # A worker killed mid-run (the OOM killer, a crash in the simulator): the evaluation ends
+    # with an error naming the lost run instead of waiting for it forever; what was recorded
+    # stays whole and the rerun goes on.
+    out = tmp_path / "r.jsonl"
+    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
+            "--max-speed", "2.0", "--runs", "2", "--workers", "2", "--out", str(out)]  # fmt: skip
+    p = _start_eval(args, out)
+    workers = _eval_workers(p.pid)
+    os.kill(workers[0], signal.SIGKILL)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 2, err
+    assert "died while running (" in err and "exit code -9" in err
+    records = [json.loads(line) for line in out.read_text().splitlines()]
+    assert 1 <= len(records) < 12
+    with pytest.raises(ProcessLookupError):
+        os.kill(workers[1], 0)  # the other worker went with it
+    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    keys = {(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())}
+    assert len(keys) == 12
 
 
 def test_eval_with_a_stop_already_requested_starts_nothing(

@@ -12,9 +12,7 @@ run (laser noise, sampling, start perturbation).
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import os
-import queue
 import signal
 import sys
 import time
@@ -29,7 +27,8 @@ from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
-from adp.jobenv import STOP_SIGNALS, settle_heap, stop_signals_handled
+from adp.evaluation.workers import WorkerPool
+from adp.jobenv import settle_heap, stop_signals_handled
 from adp.methods import get_method
 
 
@@ -258,39 +257,6 @@ def _results(
                 env.close()
             _worker.clear()
         return
-    ctx = mp.get_context("spawn")  # pybullet clients and torch threads do not survive fork well
-    with ctx.Pool(
-        workers, initializer=_init_pool_worker, initargs=(plan, 1), maxtasksperchild=200
-    ) as pool:
-        # Two runs per worker in flight at most, so that a stop leaves little to finish;
-        # results are taken as they come (the pool's callbacks run in its result thread).
-        finished: queue.SimpleQueue[tuple[bool, Any]] = queue.SimpleQueue()
-        waiting = iter(todo)
-        inflight = 0
-        while True:
-            while not stop and inflight < 2 * workers:
-                task = next(waiting, None)
-                if task is None:
-                    break
-                pool.apply_async(
-                    _run_task,
-                    (task,),
-                    callback=lambda rec: finished.put((True, rec)),
-                    error_callback=lambda exc: finished.put((False, exc)),
-                )
-                inflight += 1
-            if inflight == 0:
-                return
-            ok, value = finished.get()
-            inflight -= 1
-            if not ok:
-                raise value
-            yield value
+    with WorkerPool(workers, _init_worker, (plan, 1), _run_task, max_tasks=200) as pool:
+        yield from pool.results(todo, stop=lambda: bool(stop))
 
-
-def _init_pool_worker(plan: EvalPlan, threads: int) -> None:
-    # The stop signals are the parent's to handle (it lets the runs in flight finish); a
-    # worker dies only with the pool.
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
-    _init_worker(plan, threads)
