@@ -154,7 +154,8 @@ def test_eval_whose_worker_dies_stops_with_the_run_named_and_resumes(
     os.kill(workers[0], signal.SIGKILL)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 2, err
-    assert "died while running (" in err and "exit code -9" in err
+    # (The run it names is whichever it had: tests/test_eval_workers.py checks that.)
+    assert f"worker (pid {workers[0]}) died while" in err and "exit code -9" in err
     records = [json.loads(line) for line in out.read_text().splitlines()]
     assert 1 <= len(records) < 12
     with pytest.raises(ProcessLookupError):
