@@ -102,13 +102,29 @@ def _eval_workers(pid: int) -> list[int]:
     return [int(k) for k in kids if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes()]
 
 
+def _eval_args(worlds: Path, runs: int, out: Path) -> list[str]:
+    """`adp eval` of six worlds, `runs` runs each, with two workers."""
+    return [*ADP, "eval", "--method", "DWA", "--worlds", str(worlds), "--ids", "0-5",
+            "--max-speed", "2.0", "--runs", str(runs), "--workers", "2", "--out", str(out)]  # fmt: skip
+
+
 def _start_eval(args: list[str], out: Path) -> subprocess.Popen[str]:
+    """Start `adp eval` and wait for its first record."""
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or not out.read_text().strip()):
         time.sleep(0.2)
     assert out.exists(), "no run recorded within 2 minutes"
     return p
+
+
+def _records_whole_and_rerun_completes(args: list[str], out: Path, total: int) -> None:
+    records = [json.loads(line) for line in out.read_text().splitlines()]  # every line complete
+    assert 1 <= len(records) < total
+    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    keys = [(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())]
+    assert len(keys) == total and len(set(keys)) == total
 
 
 @pytest.mark.slow
@@ -119,8 +135,7 @@ def test_eval_stops_after_the_runs_in_flight_and_resumes(
     # SIGTERM every process of the job: it starts no new run, records those in flight (the
     # workers outlive the signal), exits 0 (so the job requeues), and the rerun goes on.
     out = tmp_path / "r.jsonl"
-    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
-            "--max-speed", "2.0", "--runs", "4", "--workers", "2", "--out", str(out)]  # fmt: skip
+    args = _eval_args(generated_worlds, 4, out)
     p = _start_eval(args, out)
     workers = _eval_workers(p.pid)
     assert len(workers) == 2
@@ -130,25 +145,18 @@ def test_eval_stops_after_the_runs_in_flight_and_resumes(
     _, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     assert "stopped by SIGUSR1" in err
-    lines = out.read_text().splitlines()
-    records = [json.loads(line) for line in lines]  # every line complete
-    assert 1 <= len(records) < 24
-    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
-    assert rerun.returncode == 0, rerun.stderr
-    keys = [(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())]
-    assert len(keys) == 24 and len(set(keys)) == 24
+    _records_whole_and_rerun_completes(args, out, 24)
 
 
 @pytest.mark.slow
-def test_eval_whose_worker_dies_stops_with_the_run_named_and_resumes(
+def test_eval_whose_worker_dies_stops_with_an_error_and_resumes(
     tmp_path: Path, generated_worlds: Path
 ) -> None:
     # A worker killed mid-run (the OOM killer, a crash in the simulator): the evaluation ends
-    # with an error naming the lost run instead of waiting for it forever; what was recorded
+    # with an error naming the worker instead of waiting for it forever; what was recorded
     # stays whole and the rerun goes on.
     out = tmp_path / "r.jsonl"
-    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(generated_worlds), "--ids", "0-5",
-            "--max-speed", "2.0", "--runs", "2", "--workers", "2", "--out", str(out)]  # fmt: skip
+    args = _eval_args(generated_worlds, 2, out)
     p = _start_eval(args, out)
     workers = _eval_workers(p.pid)
     os.kill(workers[0], signal.SIGKILL)
@@ -156,14 +164,9 @@ def test_eval_whose_worker_dies_stops_with_the_run_named_and_resumes(
     assert p.returncode == 2, err
     # (The run it names is whichever it had: tests/test_eval_workers.py checks that.)
     assert f"worker (pid {workers[0]}) died while" in err and "exit code -9" in err
-    records = [json.loads(line) for line in out.read_text().splitlines()]
-    assert 1 <= len(records) < 12
     with pytest.raises(ProcessLookupError):
         os.kill(workers[1], 0)  # the other worker went with it
-    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
-    assert rerun.returncode == 0, rerun.stderr
-    keys = {(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())}
-    assert len(keys) == 12
+    _records_whole_and_rerun_completes(args, out, 12)
 
 
 def test_eval_with_a_stop_already_requested_starts_nothing(
