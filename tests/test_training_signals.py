@@ -114,7 +114,9 @@ def _start_eval(args: list[str], out: Path) -> subprocess.Popen[str]:
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or not out.read_text().strip()):
         time.sleep(0.2)
-    assert out.exists(), "no run recorded within 2 minutes"
+    if not out.exists():
+        p.kill()
+        pytest.fail(f"no run recorded within 2 minutes: {p.communicate()[1]}")
     return p
 
 

@@ -4,8 +4,8 @@ Why not ``multiprocessing.Pool``.  The workers must outlive the SIGTERM that SLU
 every process of a cancelled or timed-out job, so that the runs in flight finish and the parent
 records them; they ignore the stop signals.  ``Pool.terminate`` ends its workers with that very
 SIGTERM and then joins them: with workers that ignore it, it waits forever (it did, now and then,
-whenever a pool closed).  And a Pool worker that dies (a segfault, the OOM killer) loses its task
-without a word: the pool waits for the result forever.
+whenever a pool closed: ``benchmarks/pool_shutdown.py``).  And a Pool worker that dies (a
+segfault, the OOM killer) loses its task without a word: the pool waits for the result forever.
 
 Here the parent ends an idle worker with a message, kills with SIGKILL a worker that does not
 answer it or when the evaluation fails, and raises WorkerDied, naming the task, when a worker dies.
@@ -19,6 +19,7 @@ import signal
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from multiprocessing import resource_tracker, util
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from types import TracebackType
@@ -37,6 +38,9 @@ flight finish), and so is Ctrl-C (it reaches the whole process group)."""
 EXIT_WAIT_S = 10.0
 """Seconds an idle worker gets to exit when told to, before it is killed."""
 
+# Worker -> parent messages: (kind, payload).
+_RESULT, _ERROR, _INIT_ERROR = "result", "error", "init-error"
+
 
 class WorkerDied(EvaluationError):
     """A worker process ended while the evaluation needed it (its task's result is lost)."""
@@ -46,25 +50,43 @@ def _worker_main(
     conn: Connection, initializer: Callable[..., None], initargs: tuple[Any, ...],
     func: Callable[[Any], Any],
 ) -> None:  # fmt: skip
+    # Started with these signals blocked (see WorkerPool._spawn), so that none killed it while
+    # the interpreter started: ignore them, then let them through (pending ones are dropped).
     for s in IGNORED_SIGNALS:
         signal.signal(s, signal.SIG_IGN)
-    initializer(*initargs)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, IGNORED_SIGNALS)
+    try:
+        initializer(*initargs)
+    except Exception as exc:
+        _reply(conn, _INIT_ERROR, (_portable(exc), traceback.format_exc()))
+        return
     while True:
         try:
             task = conn.recv()
-        except EOFError:  # the parent is gone
+        except (EOFError, OSError):  # the parent is gone
             return
         if task is None:
             return
         try:
-            reply: tuple[bool, Any] = (True, func(task))
+            msg: tuple[str, Any] = (_RESULT, func(task))
         except Exception as exc:
-            reply = (False, (_portable(exc), traceback.format_exc()))
+            msg = (_ERROR, (_portable(exc), traceback.format_exc()))
         try:
-            conn.send(reply)
-        except Exception as exc:  # a result or an exception that does not pickle
-            why = RuntimeError(f"the outcome of {task!r} could not be sent back: {exc!r}")
-            conn.send((False, (why, traceback.format_exc())))
+            conn.send(msg)
+        except OSError:  # the parent is gone
+            return
+        except Exception as exc:  # a result that does not pickle
+            why = RuntimeError(f"the result of {task!r} could not be sent back: {exc!r}")
+            if not _reply(conn, _ERROR, (why, traceback.format_exc())):
+                return
+
+
+def _reply(conn: Connection, kind: str, payload: Any) -> bool:
+    try:
+        conn.send((kind, payload))
+    except OSError:
+        return False
+    return True
 
 
 def _portable(exc: Exception) -> Exception:
@@ -86,11 +108,23 @@ class _Worker:
     done: int = 0
 
 
+def _kill_all(workers: list[_Worker], ended: list[tuple[int, int | None]]) -> None:
+    for w in workers:
+        w.process.kill()
+    for w in workers:
+        w.process.join()
+        w.conn.close()
+        ended.append((w.process.pid or 0, w.process.exitcode))
+    workers.clear()
+
+
 class WorkerPool(Generic[T, R]):
     """`size` processes of the "spawn" context (pybullet clients and torch threads do not survive
     fork well), each running ``initializer(*initargs)`` once and then ``func(task)`` for the tasks
     it is sent; a worker is replaced by a fresh one after `max_tasks` tasks.  Use it as a context
-    manager: a clean exit lets the workers exit, an exception kills them."""
+    manager: a clean exit lets the workers exit, an exception kills them (and so does the end of
+    the interpreter, for a pool left open: its workers would not heed multiprocessing's
+    SIGTERM)."""
 
     def __init__(
         self, size: int, initializer: Callable[..., None], initargs: tuple[Any, ...],
@@ -104,21 +138,37 @@ class WorkerPool(Generic[T, R]):
         self._start = (initializer, initargs, func)
         self.max_tasks = max_tasks
         self._workers: list[_Worker] = []
+        self.ended: list[tuple[int, int | None]] = []
+        """(pid, exit code) of every worker that has ended, in the order they did: 0 for one
+        that exited when told, -9 for one killed."""
+        # Before multiprocessing's own exit handler, which would SIGTERM and join them.
+        util.Finalize(self, _kill_all, args=(self._workers, self.ended), exitpriority=10)
         for _ in range(size):
             self._workers.append(self._spawn())
 
     def _spawn(self) -> _Worker:
         mine, theirs = self._ctx.Pipe(duplex=True)
         p = self._ctx.Process(target=_worker_main, args=(theirs, *self._start), daemon=True)
-        p.start()
+        # The child inherits the signal mask: blocked, the stop signals cannot kill it before it
+        # ignores them.  (The resource tracker, started on first use, unblocks them itself.)
+        resource_tracker.ensure_running()
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, IGNORED_SIGNALS)
+        try:
+            p.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
         theirs.close()
         return _Worker(p, mine)
+
+    def pids(self) -> list[int]:
+        """The worker processes' ids, in worker order."""
+        return [w.process.pid or 0 for w in self._workers]
 
     def results(self, tasks: Iterable[T], stop: Callable[[], bool] = lambda: False) -> Iterator[R]:
         """``func(task)`` of each task, in the order they finish, one task per worker in flight.
         Once ``stop()`` is true no task is started; those in flight are still waited for.  A task
         that raised re-raises here (with the worker's traceback as a note); a worker that dies
-        raises WorkerDied."""
+        raises WorkerDied (after the results that came with it)."""
         waiting = iter(tasks)
         end = object()
         exhausted = False
@@ -134,43 +184,54 @@ class WorkerPool(Generic[T, R]):
                     self._retire(w)
                     w = self._workers[i] = self._spawn()
                 self._send(w, task)  # type: ignore[arg-type]
-            busy = [w for w in self._workers if w.busy]
-            if not busy:
+            if not any(w.busy for w in self._workers):
                 return
             by_handle: dict[Any, _Worker] = {}
             for w in self._workers:  # an idle worker's death matters too: something killed it
                 by_handle[w.conn] = w
                 by_handle[w.process.sentinel] = w
-            ready = wait(list(by_handle))
-            for w in {id(by_handle[h]): by_handle[h] for h in ready}.values():
-                if w.conn.poll():
-                    yield self._receive(w)
-                elif not w.process.is_alive():
-                    self._died(w)
+            ready = {id(by_handle[h]): by_handle[h] for h in wait(list(by_handle))}
+            came: list[R] = []
+            failure: BaseException | None = None
+            for w in ready.values():
+                try:
+                    if w.conn.poll():
+                        came.append(self._receive(w))
+                    elif not w.process.is_alive():
+                        self._died(w)
+                except Exception as exc:
+                    failure = failure or exc
+            yield from came
+            if failure is not None:
+                raise failure
 
     def _send(self, w: _Worker, task: T) -> None:
         try:
             w.conn.send(task)
-        except (BrokenPipeError, ConnectionResetError):
-            self._died(w)
+        except OSError:
+            if w.conn.poll():
+                self._receive(w)  # what it said before it went: its initializer's error
+            self._died(w, f"before it got {task!r}")
         w.task, w.busy = task, True
 
     def _receive(self, w: _Worker) -> R:
         try:
-            ok, value = w.conn.recv()
-        except (EOFError, ConnectionResetError):
+            kind, value = w.conn.recv()
+        except (EOFError, OSError):  # OSError: the end of file came inside a message
             self._died(w)
         task, w.task, w.busy = w.task, None, False
         w.done += 1
-        if not ok:
-            exc, tb = value
-            exc.add_note(f"in an evaluation worker (pid {w.process.pid}) running {task!r}:\n{tb}")
-            raise exc
-        return value  # type: ignore[no-any-return]
+        if kind == _RESULT:
+            return value  # type: ignore[no-any-return]
+        exc, tb = value
+        where = f"running {task!r}" if kind == _ERROR else "in its initializer"
+        exc.add_note(f"in an evaluation worker (pid {w.process.pid}) {where}:\n{tb}")
+        raise exc
 
-    def _died(self, w: _Worker) -> NoReturn:
-        w.process.join(1.0)
-        doing = f"while running {w.task!r}" if w.busy else "while idle"
+    def _died(self, w: _Worker, doing: str | None = None) -> NoReturn:
+        w.process.join(EXIT_WAIT_S)
+        if doing is None:
+            doing = f"while running {w.task!r}" if w.busy else "while idle"
         raise WorkerDied(
             f"evaluation worker (pid {w.process.pid}) died {doing}, exit code "
             f"{w.process.exitcode} (a negative code is the killing signal)"
@@ -187,13 +248,13 @@ class WorkerPool(Generic[T, R]):
         except OSError:  # gone already
             pass
 
-    @staticmethod
-    def _reap(w: _Worker) -> None:
+    def _reap(self, w: _Worker) -> None:
         w.process.join(EXIT_WAIT_S)
         if w.process.is_alive():
             w.process.kill()
             w.process.join()
         w.conn.close()
+        self.ended.append((w.process.pid or 0, w.process.exitcode))
 
     def close(self) -> None:
         """Tell every worker to exit and wait for them (killing any that has not within
@@ -206,12 +267,7 @@ class WorkerPool(Generic[T, R]):
 
     def kill(self) -> None:
         """Kill every worker at once (the tasks in flight are lost)."""
-        for w in self._workers:
-            w.process.kill()
-        for w in self._workers:
-            w.process.join()
-            w.conn.close()
-        self._workers.clear()
+        _kill_all(self._workers, self.ended)
 
     def __enter__(self) -> WorkerPool[T, R]:
         return self
