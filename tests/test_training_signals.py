@@ -158,7 +158,7 @@ def test_eval_whose_worker_dies_stops_with_an_error_and_resumes(
     # with an error naming the worker instead of waiting for it forever; what was recorded
     # stays whole and the rerun goes on.
     out = tmp_path / "r.jsonl"
-    args = _eval_args(generated_worlds, 2, out)
+    args = _eval_args(generated_worlds, 4, out)
     p = _start_eval(args, out)
     workers = _eval_workers(p.pid)
     os.kill(workers[0], signal.SIGKILL)
@@ -168,7 +168,7 @@ def test_eval_whose_worker_dies_stops_with_an_error_and_resumes(
     assert f"worker (pid {workers[0]}) died while" in err and "exit code -9" in err
     with pytest.raises(ProcessLookupError):
         os.kill(workers[1], 0)  # the other worker went with it
-    _records_whole_and_rerun_completes(args, out, 12)
+    _records_whole_and_rerun_completes(args, out, 24)
 
 
 def test_eval_with_a_stop_already_requested_starts_nothing(

@@ -259,4 +259,3 @@ def _results(
         return
     with WorkerPool(workers, _init_worker, (plan, 1), _run_task, max_tasks=200) as pool:
         yield from pool.results(todo, stop=lambda: bool(stop))
-
