@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -102,14 +103,37 @@ def _eval_workers(pid: int) -> list[int]:
     return [int(k) for k in kids if b"spawn_main" in Path(f"/proc/{k}/cmdline").read_bytes()]
 
 
-def _eval_args(worlds: Path, runs: int, out: Path) -> list[str]:
-    """`adp eval` of six worlds, `runs` runs each, with two workers."""
-    return [*ADP, "eval", "--method", "DWA", "--worlds", str(worlds), "--ids", "0-5",
-            "--max-speed", "2.0", "--runs", str(runs), "--workers", "2", "--out", str(out)]  # fmt: skip
+EVAL_RUNS = 24
+"""Runs of the evaluation below: six worlds, four seeds each."""
 
 
-def _start_eval(args: list[str], out: Path) -> subprocess.Popen[str]:
-    """Start `adp eval` and wait for its first record."""
+@dataclass
+class RunningEval:
+    args: list[str]
+    out: Path
+    process: subprocess.Popen[str]
+    workers: list[int]
+
+    def finish(self) -> tuple[int, str]:
+        """Wait for the evaluation to end: its exit code and standard error."""
+        _, err = self.process.communicate(timeout=120)
+        return self.process.returncode, err
+
+    def records_whole_and_rerun_completes(self) -> None:
+        lines = self.out.read_text().splitlines()
+        records = [json.loads(line) for line in lines]  # every line complete
+        assert 1 <= len(records) < EVAL_RUNS
+        rerun = subprocess.run(self.args, capture_output=True, text=True, timeout=300)
+        assert rerun.returncode == 0, rerun.stderr
+        lines = self.out.read_text().splitlines()
+        keys = [(r["world_id"], r["seed"]) for r in map(json.loads, lines)]
+        assert len(keys) == EVAL_RUNS and len(set(keys)) == EVAL_RUNS
+
+
+def _running_eval(worlds: Path, out: Path) -> RunningEval:
+    """`adp eval` of EVAL_RUNS runs with two workers, once it has recorded its first run."""
+    args = [*ADP, "eval", "--method", "DWA", "--worlds", str(worlds), "--ids", "0-5",
+            "--max-speed", "2.0", "--runs", "4", "--workers", "2", "--out", str(out)]  # fmt: skip
     p = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or not out.read_text().strip()):
@@ -117,16 +141,9 @@ def _start_eval(args: list[str], out: Path) -> subprocess.Popen[str]:
     if not out.exists():
         p.kill()
         pytest.fail(f"no run recorded within 2 minutes: {p.communicate()[1]}")
-    return p
-
-
-def _records_whole_and_rerun_completes(args: list[str], out: Path, total: int) -> None:
-    records = [json.loads(line) for line in out.read_text().splitlines()]  # every line complete
-    assert 1 <= len(records) < total
-    rerun = subprocess.run(args, capture_output=True, text=True, timeout=300)
-    assert rerun.returncode == 0, rerun.stderr
-    keys = [(r["world_id"], r["seed"]) for r in map(json.loads, out.read_text().splitlines())]
-    assert len(keys) == total and len(set(keys)) == total
+    workers = _eval_workers(p.pid)
+    assert len(workers) == 2
+    return RunningEval(args, out, p, workers)
 
 
 @pytest.mark.slow
@@ -136,18 +153,14 @@ def test_eval_stops_after_the_runs_in_flight_and_resumes(
     # SLURM's time-limit signal (passed on by the job script) reaches `adp eval`, and a cancel's
     # SIGTERM every process of the job: it starts no new run, records those in flight (the
     # workers outlive the signal), exits 0 (so the job requeues), and the rerun goes on.
-    out = tmp_path / "r.jsonl"
-    args = _eval_args(generated_worlds, 4, out)
-    p = _start_eval(args, out)
-    workers = _eval_workers(p.pid)
-    assert len(workers) == 2
-    for w in workers:
+    ev = _running_eval(generated_worlds, tmp_path / "r.jsonl")
+    for w in ev.workers:
         os.kill(w, signal.SIGTERM)
-    p.send_signal(signal.SIGUSR1)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 0, err
+    ev.process.send_signal(signal.SIGUSR1)
+    rc, err = ev.finish()
+    assert rc == 0, err
     assert "stopped by SIGUSR1" in err
-    _records_whole_and_rerun_completes(args, out, 24)
+    ev.records_whole_and_rerun_completes()
 
 
 @pytest.mark.slow
@@ -157,18 +170,15 @@ def test_eval_whose_worker_dies_stops_with_an_error_and_resumes(
     # A worker killed mid-run (the OOM killer, a crash in the simulator): the evaluation ends
     # with an error naming the worker instead of waiting for it forever; what was recorded
     # stays whole and the rerun goes on.
-    out = tmp_path / "r.jsonl"
-    args = _eval_args(generated_worlds, 4, out)
-    p = _start_eval(args, out)
-    workers = _eval_workers(p.pid)
-    os.kill(workers[0], signal.SIGKILL)
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 2, err
+    ev = _running_eval(generated_worlds, tmp_path / "r.jsonl")
+    os.kill(ev.workers[0], signal.SIGKILL)
+    rc, err = ev.finish()
+    assert rc == 2, err
     # (The run it names is whichever it had: tests/test_eval_workers.py checks that.)
-    assert f"worker (pid {workers[0]}) died while" in err and "exit code -9" in err
+    assert f"worker (pid {ev.workers[0]}) died while" in err and "exit code -9" in err
     with pytest.raises(ProcessLookupError):
-        os.kill(workers[1], 0)  # the other worker went with it
-    _records_whole_and_rerun_completes(args, out, 24)
+        os.kill(ev.workers[1], 0)  # the other worker went with it
+    ev.records_whole_and_rerun_completes()
 
 
 def test_eval_with_a_stop_already_requested_starts_nothing(
