@@ -36,10 +36,9 @@ double adp_uniform_open(adp_rng *r) {
 double adp_zig_normal_slow(adp_rng *r, adp_zig *z, int32_t hz) {
     const double R = 3.442619855899;
     for (;;) {
-        uint32_t iz = (uint32_t)hz & 127u;
-        uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
-        double x = hz * z->wn[iz];
-        if (ahz < z->kn[iz]) return x;
+        const uint32_t iz = (uint32_t)hz & 127u;
+        const double x = hz * z->wn[iz];
+        if (adp_zig_inside(z, hz)) return x;
         if (iz == 0) { /* the tail beyond R */
             double xx, y;
             do {
@@ -55,25 +54,13 @@ double adp_zig_normal_slow(adp_rng *r, adp_zig *z, int32_t hz) {
 }
 
 void adp_zig_fill(adp_rng *r, adp_zig *z, double *out, long n) {
-    /* the generator and the spare half in locals (registers) between the rare slow draws */
     adp_rng lr = *r;
     uint64_t spare = z->spare;
     int has = z->has_spare;
     for (long j = 0; j < n; j++) {
-        uint32_t bits;
-        if (has) {
-            has = 0;
-            bits = (uint32_t)spare;
-        } else {
-            spare = adp_rng_next(&lr);
-            has = 1;
-            bits = (uint32_t)(spare >> 32);
-        }
-        const int32_t hz = (int32_t)bits;
-        const uint32_t iz = (uint32_t)hz & 127u;
-        const uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
-        if (ahz < z->kn[iz]) {
-            out[j] = hz * z->wn[iz];
+        const int32_t hz = (int32_t)adp_bits32(&lr, &spare, &has);
+        if (adp_zig_inside(z, hz)) {
+            out[j] = hz * z->wn[(uint32_t)hz & 127u];
             continue;
         }
         *r = lr;

@@ -8,28 +8,32 @@
 /* The ziggurat's rare path (outside the rectangles), given the first 32-bit draw. */
 double adp_zig_normal_slow(adp_rng *r, adp_zig *z, int32_t hz);
 
-static inline uint32_t adp_zig_bits(adp_rng *r, adp_zig *z) {
-    if (z->has_spare) {
-        z->has_spare = 0;
-        return (uint32_t)z->spare;
+/* The next 32 random bits: the low half of the spare 64-bit draw if there is one, else the
+ * high half of a new draw, whose low half becomes the spare. */
+static inline uint32_t adp_bits32(adp_rng *r, uint64_t *spare, int *has_spare) {
+    if (*has_spare) {
+        *has_spare = 0;
+        return (uint32_t)*spare;
     }
-    uint64_t b = adp_rng_next(r);
-    z->spare = b;
-    z->has_spare = 1;
+    const uint64_t b = adp_rng_next(r);
+    *spare = b;
+    *has_spare = 1;
     return (uint32_t)(b >> 32);
 }
 
-/* Standard normal by the ziggurat method (Marsaglia and Tsang 2000); inline because the
- * planners draw ~10^4 per plan and ~99% take the first branch. */
-static inline double adp_zig_normal(adp_rng *r, adp_zig *z) {
-    int32_t hz = (int32_t)adp_zig_bits(r, z);
-    uint32_t iz = (uint32_t)hz & 127u;
-    uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
-    if (ahz < z->kn[iz]) return hz * z->wn[iz];
-    return adp_zig_normal_slow(r, z, hz);
+static inline uint32_t adp_zig_bits(adp_rng *r, adp_zig *z) {
+    return adp_bits32(r, &z->spare, &z->has_spare);
 }
-/* out[0..n) = n successive adp_zig_normal draws (the same numbers, the generator and the
- * spare half kept in registers between them). */
+
+/* The ziggurat's usual case (~99% of draws): 1 if the 32-bit draw hz falls inside its
+ * rectangle, whose point is then hz * wn[hz & 127]. */
+static inline int adp_zig_inside(const adp_zig *z, int32_t hz) {
+    const uint32_t ahz = hz < 0 ? (uint32_t)(-(int64_t)hz) : (uint32_t)hz;
+    return ahz < z->kn[(uint32_t)hz & 127u];
+}
+
+/* out[0..n) = n standard normals by the ziggurat method (Marsaglia and Tsang 2000), the
+ * generator and the spare half kept in registers between the rare slow draws. */
 void adp_zig_fill(adp_rng *r, adp_zig *z, double *out, long n);
 /* uniform in (0, 1) */
 double adp_uniform_open(adp_rng *r);
