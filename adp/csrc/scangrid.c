@@ -228,16 +228,20 @@ static void field(adp_grid *g, int lo, int hi) {
     }
 }
 
+/* reach_span into *lo, *hi, and whether the built window already holds it. */
+static int span_covered(const adp_grid *g, double reach, int *lo, int *hi) {
+    reach_span(g, reach, lo, hi);
+    return g->win_lo <= *lo && *hi <= g->win_hi;
+}
+
 int adp_grid_covers(const adp_grid *g, double reach) {
     int lo, hi;
-    reach_span(g, reach, &lo, &hi);
-    return g->win_lo <= lo && hi <= g->win_hi;
+    return span_covered(g, reach, &lo, &hi);
 }
 
 int adp_grid_cover(adp_grid *g, double reach) {
-    if (adp_grid_covers(g, reach)) return 0;
     int lo, hi;
-    reach_span(g, reach, &lo, &hi);
+    if (span_covered(g, reach, &lo, &hi)) return 0;
     const long t0 = adp_now_ns();
     field(g, lo < g->win_lo ? lo : g->win_lo, hi > g->win_hi ? hi : g->win_hi);
     g->build_ns += adp_now_ns() - t0;
