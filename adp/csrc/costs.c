@@ -180,9 +180,8 @@ ADP_LANES_TARGET static void eval4(const adp_eval_ctx *ctx, const double *const 
             if (hit_any[l]) continue;
             nchecks++;
             if (adp_grid_box_collides(g, &ctx->box, X[l], Y[l], C[l], S[l], d[l])) {
-                const int k = 1, n = 1;
                 hit_any[l] = 1;
-                hit[l] = t + h * k / n;
+                hit[l] = t + h; /* the scalar t + h * k / n with k = n = 1: exactly t + h */
             }
         }
         t += h;

@@ -62,15 +62,16 @@ typedef struct {
 } adp_eval_ctx;
 
 /* Roll out the N commands u (N x 2) into traj ((N+1) x 5; NULL: not stored), check, score
- * into critics (ADP_N_CRITICS).  Returns 1 if the footprint collides somewhere; then *t_hit is the time
- * (s from now) of the first colliding check pose, else T.  Adds the number of footprint
- * checks to *checks. */
+ * into critics (ADP_N_CRITICS).  Returns 1 if the footprint collides somewhere; then *t_hit
+ * is the time (s from now) of the first colliding check pose, else T.  Adds the number of
+ * footprint checks to *checks. */
 int adp_eval_sample(const adp_eval_ctx *ctx, const double *u, double *traj, double *critics,
                     double *t_hit, long *checks);
 
 /* adp_eval_sample of four samples (lane l: u[l], traj[l], critics[l], t_hit[l], collided[l];
- * traj NULL: no trajectories stored), bit for bit; in lockstep on AVX2 vectors when the CPU has them and each step is checked
- * once, at its knot (checks_per_step 1, no spacing rule), else one by one. */
+ * traj NULL: no trajectories stored), bit for bit; in lockstep on AVX2 vectors when the CPU
+ * has them and each step is checked once, at its knot (checks_per_step 1, no spacing rule),
+ * else one by one. */
 void adp_eval_sample4(const adp_eval_ctx *ctx, const double *const u[4], double *const traj[4],
                       double *const critics[4], double *t_hit, unsigned char *collided,
                       long *checks);
