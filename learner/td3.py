@@ -63,8 +63,11 @@ class TD3Config:
     """Critic MLP widths (then one output)."""
     implementation: str = "fast"
     """"fast" (tensor-level loss methods) or "torchrl" (TD3Loss's own methods)."""
+    critic_warmup_updates: int = 0
+    """The first this many updates train only the critics (and move both targets): the actor
+    starts learning from a critic that has seen data, not from a random one."""
     device: str = "cpu"
-    """torch device of the networks ("cpu", "cuda", "cuda:1", ...)."""
+    """torch device of the networks ("cpu", "cuda", "cuda:1", ...; see ``resolve_device``)."""
     seed: int = 0
     """Seeds network initialisation, batch sampling and target policy noise."""
 
@@ -73,6 +76,11 @@ class TD3Config:
             raise ValueError(f"TD3Config.gamma must be in [0, 1], got {self.gamma!r}")
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"TD3Config.tau must be in (0, 1], got {self.tau!r}")
+        if not isinstance(self.critic_warmup_updates, int) or self.critic_warmup_updates < 0:
+            raise ValueError(
+                "TD3Config.critic_warmup_updates must be a non-negative int, "
+                f"got {self.critic_warmup_updates!r}"
+            )
         for name in ("batch_size", "policy_delay"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 1:
@@ -200,26 +208,47 @@ class NStepTD3Loss(TD3Loss):
         return -q1.mean(), {"state_action_value_actor": q1.detach()}
 
 
+def resolve_device(name: str) -> tuple[str, str]:
+    """The torch device for a ``learner.device`` setting and why: "auto" is CUDA where torch
+    sees a GPU, else the CPU; "cuda" without a GPU is an error that says so."""
+    cuda = torch.cuda.is_available()
+    if name == "auto":
+        if cuda:
+            return "cuda", f"auto: CUDA is available ({torch.cuda.get_device_name(0)})"
+        return "cpu", "auto: no CUDA device here"
+    if name.startswith("cuda") and not cuda:
+        raise ValueError(
+            f"learner.device = {name!r}, but torch sees no CUDA device here "
+            "(use learner.device=auto or cpu)"
+        )
+    return name, "as configured"
+
+
 def make_loss(spec: ActorSpec, config: TD3Config, *, initial_action: Any = None) -> NStepTD3Loss:
-    """Actor (optionally starting at ``initial_action``), twin critics and the loss, seeded."""
-    actor = make_actor(spec, seed=config.seed)
-    if initial_action is not None:
-        set_initial_action(actor_of(actor), initial_action)
+    """Actor (optionally starting at ``initial_action``), twin critics and the loss, seeded.
+
+    Every random draw here comes from ``config.seed``: TD3Loss draws the second critic's
+    initial weights (and re-draws the first's) from torch's global generator, so the loss is
+    built inside a forked generator seeded from the config; the caller's global state neither
+    matters nor changes."""
+    device = torch.device(config.device)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed + 1)
+        actor = make_actor(spec, seed=config.seed)
+        if initial_action is not None:
+            set_initial_action(actor_of(actor), initial_action)
         critic = make_critic(spec.obs_dim, spec.action_dim, hidden=config.critic_hidden)
-    device = torch.device(config.device)
-    generator = torch.Generator(device=device)
-    generator.manual_seed(config.seed + 2)
-    return NStepTD3Loss(
-        actor.to(device),
-        critic.to(device),
-        action_dim=spec.action_dim,
-        gamma=config.gamma,
-        policy_noise=config.policy_noise,
-        noise_clip=config.noise_clip,
-        generator=generator,
-    ).to(device)
+        generator = torch.Generator(device=device)
+        generator.manual_seed(config.seed + 2)
+        return NStepTD3Loss(
+            actor.to(device),
+            critic.to(device),
+            action_dim=spec.action_dim,
+            gamma=config.gamma,
+            policy_noise=config.policy_noise,
+            noise_clip=config.noise_clip,
+            generator=generator,
+        ).to(device)
 
 
 def make_optimizer(params: Any, lr: float) -> torch.optim.Optimizer:
@@ -235,7 +264,8 @@ class Learner:
     """TD3 learner in the Acme sense: ``step()`` is one update, ``run(n)`` does n of them.
 
     Each step samples one batch, updates the critics; every ``policy_delay`` steps it also
-    updates the actor and softly updates both targets.
+    updates the actor (not during the first ``critic_warmup_updates``) and softly updates both
+    targets.
     """
 
     def __init__(
@@ -295,14 +325,15 @@ class Learner:
             "target_mean": float(meta["target_value"].mean()),
         }
         if self.num_updates % self.config.policy_delay == 0:
-            with timers("actor"):
-                loss_a, _ = self._actor_loss(batch)
-                self.actor_optimizer.zero_grad(set_to_none=True)
-                loss_a.backward()
-                self.actor_optimizer.step()
+            if self.num_updates > self.config.critic_warmup_updates:
+                with timers("actor"):
+                    loss_a, _ = self._actor_loss(batch)
+                    self.actor_optimizer.zero_grad(set_to_none=True)
+                    loss_a.backward()
+                    self.actor_optimizer.step()
+                metrics["actor_loss"] = float(loss_a.detach())
             with timers("targets"):
                 self.target_updater.step()
-            metrics["actor_loss"] = float(loss_a.detach())
         return metrics
 
     def run(self, num_steps: int) -> dict[str, float]:

@@ -169,20 +169,70 @@ def test_smoke_updates(tmp_path: Path, implementation: str, num_steps: int) -> N
 
 
 def test_deterministic_for_a_seed(tmp_path: Path) -> None:
-    def run(seed: int, sub: str) -> tuple[dict[str, float], list[torch.Tensor]]:
-        torch.manual_seed(1234 + seed)  # the global generator must not matter
+    """The config's seed alone decides a run: the same seed with different global generator
+    states gives the same run; another seed gives another one (critics included, whose
+    initial weights TD3Loss would otherwise draw from the global generator)."""
+
+    def run(seed: int, global_seed: int, sub: str) -> tuple[dict[str, float], list[torch.Tensor]]:
+        torch.manual_seed(global_seed)
         learner = Learner(
             SPEC, filled_buffer(tmp_path / sub), TD3Config(seed=seed, **SMALL), initial_action=A0
         )
-        return learner.run(10), params(learner.actor)
+        critics = [
+            t.detach().clone() for t in learner.loss.qvalue_network_params.values(True, True)
+        ]
+        return learner.run(10), params(learner.actor) + critics
 
-    m_a, p_a = run(0, "a")
-    torch.manual_seed(999)
-    m_b, p_b = run(0, "b")
-    m_c, p_c = run(1, "c")
+    m_a, p_a = run(0, 1234, "a")
+    m_b, p_b = run(0, 999, "b")
+    m_c, p_c = run(1, 1234, "c")
     assert m_a == m_b
     assert all(torch.equal(x, y) for x, y in zip(p_a, p_b, strict=True))
     assert m_a != m_c
+    assert not any(torch.equal(x, y) for x, y in zip(p_a[-4:], p_c[-4:], strict=True))
+
+
+def test_critic_initialisation_follows_the_seed_only(tmp_path: Path) -> None:
+    def critics(seed: int, global_seed: int) -> list[torch.Tensor]:
+        torch.manual_seed(global_seed)
+        learner = Learner(
+            SPEC, filled_buffer(tmp_path / f"{seed}-{global_seed}"), TD3Config(seed=seed, **SMALL)
+        )
+        return [t.detach().clone() for t in learner.loss.qvalue_network_params.values(True, True)]
+
+    same = critics(3, 1), critics(3, 2)
+    other = critics(4, 1)
+    assert all(torch.equal(x, y) for x, y in zip(*same, strict=True))
+    assert not any(torch.equal(x, y) for x, y in zip(same[0], other, strict=True))
+    # Building a learner neither reads nor moves the caller's global generator.
+    torch.manual_seed(5)
+    expected = torch.rand(3)
+    torch.manual_seed(5)
+    Learner(SPEC, filled_buffer(tmp_path / "g"), TD3Config(seed=0, **SMALL))
+    assert torch.equal(torch.rand(3), expected)
+
+
+def test_critic_warmup_leaves_the_actor_alone(tmp_path: Path) -> None:
+    learner = Learner(
+        SPEC,
+        filled_buffer(tmp_path),
+        TD3Config(critic_warmup_updates=6, **SMALL),
+        initial_action=A0,
+    )
+    before = params(learner.actor)
+    targets = [
+        t.detach().clone() for t in learner.loss.target_qvalue_network_params.values(True, True)
+    ]
+    metrics = learner.run(6)
+    assert "actor_loss" not in metrics
+    assert all(torch.equal(x, y) for x, y in zip(before, params(learner.actor), strict=True))
+    after = list(learner.loss.target_qvalue_network_params.values(True, True))
+    assert not all(torch.equal(x, y) for x, y in zip(targets, after, strict=True)), (
+        "the critic targets move during the warm-up"
+    )
+    metrics = learner.run(2)
+    assert "actor_loss" in metrics
+    assert not all(torch.equal(x, y) for x, y in zip(before, params(learner.actor), strict=True))
 
 
 def test_initial_action_survives_in_learner(tmp_path: Path) -> None:
