@@ -24,11 +24,15 @@ dominate the cost and the actor must stay cheap):
   ``conv_strides``, ReLU), flattened, concatenated with the state, then the MLP.
 
 Output bound: the head computes ``y = tanh_scale * tanh(z)`` with ``tanh_scale`` slightly above
-1 (1.05), then clamps ``y`` to [-1, 1] with a straight-through gradient. A plain tanh can only
-reach +-1 by saturating (zero gradient), yet the DDP schedule sits exactly on bounds of the
-action box (p = 1.7 is the top of its range, alpha = 0 the bottom). With the scaled tanh the
-actor reaches +-1 exactly at a pre-activation of atanh(1/1.05) ~ 1.86, where tanh' ~ 0.09, and
-the straight-through clamp keeps the gradient alive so those dimensions can still learn.
+1 (1.05), then clamps ``y`` to [-1, 1]. A plain tanh can only reach +-1 by saturating (zero
+gradient), yet the DDP schedule sits on a bound of the action box (alpha = 0 is the bottom of
+its range). With the scaled tanh the actor reaches +-1 exactly at a pre-activation of
+atanh(1/1.05) ~ 1.86, where tanh' ~ 0.09. The clamp passes the gradient through only where it
+points back into the box (``_InwardClamp``): a plain straight-through clamp also passes a
+critic's push beyond the bound, which has no effect on the action but drives z on into
+saturation, where the dimension can no longer come back; a plain clamp blocks the way back
+in. So z stays within a few optimiser steps of atanh(1/1.05) and the dimension keeps its
+gradient.
 """
 
 from __future__ import annotations
@@ -146,6 +150,22 @@ def _conv_out_len(n: int, kernels: Sequence[int], strides: Sequence[int]) -> int
     return n
 
 
+class _InwardClamp(torch.autograd.Function):
+    """clamp(y, -1, 1) whose gradient passes where y is inside the box, or outside it when the
+    step (-grad) leads back in; it is blocked where it would carry y further out."""
+
+    @staticmethod
+    def forward(ctx: Any, y: torch.Tensor) -> torch.Tensor:
+        ctx.save_for_backward(y)
+        return y.clamp(-1.0, 1.0)
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> torch.Tensor:
+        (y,) = ctx.saved_tensors
+        outward = ((y > 1.0) & (grad < 0)) | ((y < -1.0) & (grad > 0))
+        return grad.masked_fill(outward, 0.0)
+
+
 class Actor(nn.Module):
     """obs (B, obs_dim) -> action (B, action_dim) in [-1, 1]; see the module docstring."""
 
@@ -189,9 +209,10 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         y = self.tanh_scale * torch.tanh(self.head(self.features(obs)))
-        # Straight-through clamp: the value is clamp(y) exactly (c - y is exact by Sterbenz's
-        # lemma for |y| <= 2, and y + (c - y) = c is representable), the gradient is dy's.
-        return y + (y.clamp(-1.0, 1.0) - y).detach()
+        if not (torch.is_grad_enabled() and y.requires_grad):
+            return y.clamp(-1.0, 1.0)
+        out: torch.Tensor = _InwardClamp.apply(y)
+        return out
 
 
 def build_actor(spec: ActorSpec, *, seed: int | None = None) -> Actor:
