@@ -7,12 +7,12 @@ import resource
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import adp  # noqa: F401  (registers ADPNav-v0)
 from adp.envs.nav_env import ADPNavEnv
+from adp.sim.bullet import pybullet as p
 
 
 def make(worlds, **kw) -> ADPNavEnv:
@@ -24,7 +24,7 @@ def make(worlds, **kw) -> ADPNavEnv:
 def test_registered_on_import(generated_worlds) -> None:
     env = gym.make("ADPNav-v0", planner="dwa", worlds=generated_worlds)
     try:
-        assert env.observation_space.shape == (726 + 4,)
+        assert env.observation_space.shape == (731,)
     finally:
         env.close()
 
@@ -79,7 +79,7 @@ def test_observation_layout_per_action_mode(generated_worlds, mode: str, k: int)
     env = make(generated_worlds, action_mode=mode)
     try:
         obs, info = env.reset(seed=1, options={"world_id": 0})
-        assert obs.shape == (726 + k,) and obs.dtype == np.float32
+        assert obs.shape == (727 + k,) and obs.dtype == np.float32
         assert env.action_space.shape == (k,)
         assert np.all(obs >= -1.0) and np.all(obs <= 1.0)
         a0 = env.mapping.initial_action()
@@ -176,3 +176,57 @@ def test_closing_and_reopening_many_envs_leaks_nothing(generated_worlds) -> None
     grown_mb = (_rss_kb() - before) / 1024
     assert all(p.getConnectionInfo(physicsClientId=c)["isConnected"] == 0 for c in clients)
     assert grown_mb < 60, f"resident memory grew by {grown_mb:.1f} MB over 25 environments"
+
+
+def test_barn_timeout_truncates_without_a_penalty(generated_worlds) -> None:
+    """The BARN timeout ends the episode as a truncation (bootstrapped, no reward of its own):
+    the observation has no clock, so a timeout penalty could not be predicted from it."""
+    from adp.config.schema import EnvConfig
+
+    env = make(generated_worlds, config=EnvConfig(planner="dwa", timeout=2.0))
+    try:
+        env.reset(seed=0, options={"world_id": 0})
+        a = env.mapping.initial_action()
+        while True:
+            _, r, term, trunc, info = env.step(a)
+            if term or trunc:
+                break
+        assert info["timeout"] and not (info["success"] or info["collision"])
+        assert trunc and not term
+        assert not info["truncated_by_decisions"]
+        # Only the per-decision terms: time -0.5, progress at most 10 x (2 m/s x 0.25 s).
+        assert -2.0 < r < 6.0
+    finally:
+        env.close()
+
+
+def test_decision_cap_truncates_too(generated_worlds) -> None:
+    from adp.config.schema import EnvConfig
+
+    env = make(generated_worlds, config=EnvConfig(planner="dwa", max_decisions=3))
+    try:
+        env.reset(seed=0, options={"world_id": 0})
+        a = env.mapping.initial_action()
+        outs = [env.step(a)[2:] for _ in range(3)]
+        assert [(t, tr) for t, tr, _ in outs] == [(False, False), (False, False), (False, True)]
+        assert outs[-1][2]["truncated_by_decisions"]
+    finally:
+        env.close()
+
+
+def test_reset_sets_the_episode_speed_which_the_observation_shows(generated_worlds) -> None:
+    env = make(generated_worlds)
+    try:
+        k = env.mapping.dim
+        obs, _ = env.reset(seed=0, options={"world_id": 0})
+        assert obs[720 + k + 2] == pytest.approx(env.cfg.max_speed / 2.0)
+        obs, _ = env.reset(seed=0, options={"world_id": 0, "max_speed": 1.0})
+        assert obs[720 + k + 2] == pytest.approx(0.5)
+        assert env.episode.settings.max_speed == env.episode.navigator.settings.max_speed == 1.0
+        for _ in range(8):
+            obs, *_ = env.step(env.mapping.initial_action())
+        assert obs[720 + k] * 2.0 <= 1.0 + 1e-6, "the robot keeps to the episode's speed"
+        with pytest.raises(ValueError, match="max_speed.*2.5"):
+            env.reset(seed=0, options={"max_speed": 2.5})
+    finally:
+        env.close()

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from adp.config import apply_overrides, config_hash, default_config
+from adp.envs.observation import observation_size
 from adp.fileio import atomic_write_bytes, atomic_write_json
 from adp.jobenv import JobContext
 from adp.rundir import RunDir
@@ -103,7 +104,7 @@ def write_recorded_episode(
     xy = np.column_stack([np.interp(q, s, ref[:, 0]), np.interp(q, s, ref[:, 1])])
     xy[1:] += rng.normal(0, 0.02, xy[1:].shape)
     yaw = np.arctan2(np.gradient(xy[:, 1]), np.gradient(xy[:, 0]))
-    d = 726 + 4
+    d = observation_size(4)
     obs = rng.uniform(-1, 1, (n + 1, d)).astype(np.float32)
     writer = EpisodeWriter(
         run.episode_path(actor_id, episode_index),

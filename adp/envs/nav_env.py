@@ -2,11 +2,15 @@
 
 One step is one RL decision: the action selects the dynamics schedule (``adp.envs.actions``),
 then the navigation stack runs ``decision_period * planner_rate`` planner cycles (5 at 0.25 s
-and 20 Hz) on the pybullet Jackal in a BARN world.  Observation (float32, 726 + k):
+and 20 Hz) on the pybullet Jackal in a BARN world.  Observation (float32, 727 + k,
+``observation_size(k)``):
 
 - 720 laser ranges clipped at ``laser_clip`` (3 m) and normalised to [-1, 1];
 - the previous action (k values in [-1, 1]);
 - measured (v, w), divided by the Jackal's limits (2 m/s, 4 rad/s);
+- the episode's maximum speed, divided by 2 m/s: one policy is trained over the evaluated
+  speeds (``reset(options={"max_speed": ...})``), so it must know which one it drives at (the
+  paper's 726 + k has no such entry: it trains at one speed);
 - distance and bearing to the local goal and to the global goal (distance / 10 m clipped to 1,
   bearing / pi).
 
@@ -17,8 +21,13 @@ infos bitwise reproducible).
 Reward (REFERENCE "RL setup"): ``time`` every step, ``progress`` times the metres gained
 toward the goal, the obstacle term ``-obstacle * (1 - d/d0)^2`` when the mean footprint
 clearance d of the ``obstacle_beams`` nearest scan points is below d0, and ``success`` /
-``collision`` / ``timeout`` at the end.  Success, collision and the BARN timeout terminate;
-running out of decisions truncates (with the timeout reward, as the public code does).
+``collision`` at the end.  Success and collision terminate.  The BARN timeout (100 s on the
+BARN clock) and the optional ``max_decisions`` cap truncate, with no penalty: the observation
+has no clock, so a penalty for running out of time could not be predicted from it (a
+non-Markov reward), while a truncation is bootstrapped from the last state like any other
+step (Pardo et al. 2018, "Time limits in reinforcement learning").  A slow run is still paid
+for through the time term of every decision.  (The public code gave -100 for a timeout and
+cut episodes at 200 decisions, 50 s, half the BARN limit.)
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ import numpy as np
 
 from adp.config.schema import ActionsConfig, EnvConfig
 from adp.envs.actions import ActionMapping, ScheduleChoice
+from adp.envs.observation import SCAN_SIZE, observation_size
 from adp.methods import make_controller
 from adp.sim import jackal, laser
 from adp.sim.navigation import Episode, NavSettings, to_robot_frame
@@ -43,6 +53,7 @@ from adp.worlds.optimal_time import world_optimal_time
 
 PLANNERS = ("dwa", "mppi", "log_mppi", "ddp")
 N_BEAMS = laser.N_BEAMS
+assert N_BEAMS == SCAN_SIZE
 V_SCALE, W_SCALE = 2.0, 4.0
 DIST_SCALE = 10.0
 HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
@@ -93,7 +104,9 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.mapping = ActionMapping(cfg.action_mode, actions)
         k = self.mapping.dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(726 + k,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            -1.0, 1.0, shape=(observation_size(k),), dtype=np.float32
+        )
         self.world_dir = Path(worlds) if worlds is not None else default_world_dir()
         self.world_ids = list(world_ids) if world_ids else world_ids_of(self.world_dir)
         cycles = cfg.decision_period * cfg.planner_rate
@@ -130,6 +143,16 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.world is None or self.world.id != wid or self.world.directory != wdir:
             self.world = load_world(wdir, int(wid))
             self.optimal_time = world_optimal_time(self.world)
+        speed = opts.get("max_speed")
+        if speed is not None:
+            speed = float(speed)
+            if not (math.isfinite(speed) and 0.0 < speed <= V_SCALE):
+                raise ValueError(
+                    f"reset option max_speed must be in (0, {V_SCALE}] m/s, got {opts['max_speed']!r}"
+                )
+            if speed != self.nav.max_speed:
+                self.nav = replace(self.nav, max_speed=speed)
+                self.episode.configure(self.nav)
         run_seed = int(self.np_random.integers(0, 2**31 - 1))
         self.episode.reset(self.world.grid, run_seed)
         self.prev_action = self.mapping.initial_action().astype(np.float32)
@@ -160,16 +183,16 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         r = self.cfg.reward
         o = ep.outcome
         reward = r.time + r.progress * (d0 - ep.goal_distance()) - self._obstacle_term()
-        terminated = o.done
-        truncated = not terminated and self.decisions >= self.cfg.max_decisions
+        terminated = o.success or o.collision
+        cap = self.cfg.max_decisions
+        by_decisions = not o.done and 0 < cap <= self.decisions
+        truncated = not terminated and (o.timeout or by_decisions)
         if o.success:
             reward += r.success
         elif o.collision:
             reward += r.collision
-        elif o.timeout or truncated:
-            reward += r.timeout
         info = self._info(planner_ns / 1e3 if self.measure_time else 0.0)
-        info["truncated_by_decisions"] = truncated
+        info["truncated_by_decisions"] = by_decisions
         return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
@@ -196,7 +219,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         for g in (lg, geometry.GOAL):
             gx, gy = to_robot_frame(g, pose)
             goals += [min(1.0, math.hypot(gx, gy) / DIST_SCALE), math.atan2(gy, gx) / math.pi]
-        tail = [v / V_SCALE, w / W_SCALE, *goals]
+        tail = [v / V_SCALE, w / W_SCALE, self.nav.max_speed / V_SCALE, *goals]
         obs = np.concatenate([scan, self.prev_action, np.clip(tail, -1.0, 1.0)])
         return obs.astype(np.float32)
 

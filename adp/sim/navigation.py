@@ -366,6 +366,10 @@ class Episode:
         self._t0 = 0.0
         self._tick = 0
 
+    def configure(self, settings: NavSettings) -> None:
+        """Use `settings` from the next ``reset`` on (another maximum speed, say)."""
+        self.settings = self.navigator.settings = settings
+
     def reset(self, grid: np.ndarray, seed: int) -> np.ndarray:
         """Load `grid`, put the robot at the (perturbed) start, reseed everything; first scan."""
         self.sim.load_world(grid)

@@ -2,7 +2,8 @@
 
 The observations imitate the real ones closely enough for compression to behave alike: 720
 smooth laser ranges with 1 mm noise, clipped at 3 m and normalised to [-1, 1], then the previous
-action, (v, w) and the local and global goal (distance, bearing): 726 + k values.
+action, (v, w), the maximum speed and the local and global goal (distance, bearing): 727 + k
+values (``adp.envs.observation``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from adp.envs.observation import observation_size
 from adp.transport.schema import EpisodeInfo
 from adp.transport.writer import EpisodeWriter
 
@@ -57,7 +59,7 @@ def synthetic_episode(
 ) -> SyntheticEpisode:
     """A random episode of ``n`` steps ending as ``terminal`` ("terminated" or "truncated")."""
     scans = _ranges(rng, n + 1)
-    d = 726 + act_dim
+    d = observation_size(act_dim)
     obs = np.empty((n + 1, d), np.float32)
     obs[:, :N_BEAMS] = np.minimum(scans, SCAN_CLIP) / SCAN_CLIP * 2 - 1
     obs[:, N_BEAMS:] = rng.uniform(-1, 1, (n + 1, d - N_BEAMS))
