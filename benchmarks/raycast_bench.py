@@ -20,11 +20,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 from bench_io import write_result
 
 from adp._core import RayIndex
 from adp.sim import Simulation, world
+from adp.sim.bullet import pybullet as p
 from adp.sim.laser import ANGLES, RANGE_MAX, cast_reference
 from adp.worlds import geometry
 from adp.worlds.layout import default_world_dir

@@ -41,7 +41,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as p
 from bench_io import write_result
 
 from adp.config.schema import EnvConfig
@@ -55,6 +54,7 @@ from adp.evaluation.episode import (
 from adp.jobenv import settle_heap
 from adp.methods import get_method
 from adp.planning.settings import PlannerConfig
+from adp.sim.bullet import pybullet as p
 from adp.worlds.layout import official_world_dir, world_ids
 
 REPO = Path(__file__).resolve().parents[1]

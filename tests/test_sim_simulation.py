@@ -6,11 +6,11 @@ import math
 import resource
 
 import numpy as np
-import pybullet as p
 import pytest
 
 from adp.errors import ConfigError, WorldError
 from adp.sim import Simulation, contacts, jackal, laser
+from adp.sim.bullet import pybullet as p
 from adp.worlds import geometry
 from adp.worlds.layout import load_world as read_world
 

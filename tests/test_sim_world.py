@@ -5,12 +5,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 import pytest
 
 from adp._core import RayIndex
 from adp.errors import WorldError
 from adp.sim import world
+from adp.sim.bullet import pybullet as p
 from adp.sim.laser import ANGLES, RANGE_MAX
 from adp.worlds import geometry
 from adp.worlds.layout import load_world as read_world

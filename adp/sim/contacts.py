@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
 
+from adp.sim.bullet import pybullet as p
 from adp.sim.jackal import BOUND_RADIUS, OUTLINE_HALF
 from adp.worlds import geometry
 

@@ -17,8 +17,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import pybullet as p
-
+from adp.sim.bullet import pybullet as p
 from adp.sim.drive import TRACK, WHEEL_RADIUS, WHEEL_SEPARATION_MULTIPLIER
 
 URDF_PATH = Path(__file__).with_name("jackal.urdf")

@@ -14,10 +14,10 @@ import math
 import time
 
 import numpy as np
-import pybullet as p
 
 from adp.errors import ConfigError
 from adp.sim import contacts, jackal, world
+from adp.sim.bullet import pybullet as p
 from adp.sim.drive import DiffDrive
 from adp.sim.laser import Laser
 from adp.worlds import geometry

@@ -12,8 +12,8 @@ same centres feed the C ray caster (adp.sim.laser).
 from __future__ import annotations
 
 import numpy as np
-import pybullet as p
 
+from adp.sim.bullet import pybullet as p
 from adp.worlds import geometry
 from adp.worlds.layout import check_grid
 

@@ -1,0 +1,75 @@
+"""The quick start (``bash scripts/dev.sh main``) and what it claims: a terminal with progress
+and results only, training on training worlds, evaluation on test worlds."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCE_DIRS = ("adp", "actors", "learner", "cluster", "tests", "benchmarks")
+
+
+def _python_files() -> list[Path]:
+    return [p for d in SOURCE_DIRS for p in sorted((REPO / d).rglob("*.py"))]
+
+
+def test_pybullet_is_imported_in_one_place_only() -> None:
+    # adp.sim.bullet drops the banner pybullet prints on import; an import elsewhere that runs
+    # first would print it again.
+    pattern = re.compile(r"^\s*(import pybullet|from pybullet\b)", re.MULTILINE)
+    others = [
+        str(p.relative_to(REPO))
+        for p in _python_files()
+        if p != REPO / "adp" / "sim" / "bullet.py" and pattern.search(p.read_text())
+    ]
+    assert others == [], "import pybullet through adp.sim.bullet"
+
+
+def _run(code: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
+
+
+def test_importing_the_simulation_prints_no_banner() -> None:
+    done = _run(
+        "from adp.sim import Simulation\n"
+        "from adp.sim.bullet import pybullet as p\n"
+        "c = p.connect(p.DIRECT); p.disconnect(c); print('ok')"
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "ok\n"
+    assert "pybullet build time" not in done.stderr and done.stderr == ""
+
+
+# adp/sim/bullet.py alone (adp.sim's own imports need the real pybullet)
+LOAD_BULLET = (
+    "import importlib.util\n"
+    f"spec = importlib.util.spec_from_file_location('bullet', {str(REPO / 'adp/sim/bullet.py')!r})\n"
+    "spec.loader.exec_module(importlib.util.module_from_spec(spec))\n"
+)
+
+
+def test_what_else_the_import_writes_to_stderr_still_shows(tmp_path: Path) -> None:
+    # A stand-in pybullet whose import prints the banner and a real warning on fd 2.
+    (tmp_path / "pybullet.py").write_text(
+        "import os\n"
+        "os.write(2, b'pybullet build time: Jan 1 2025 00:00:00\\n')\n"
+        "os.write(2, b'warning: something real\\n')\n"
+    )
+    env = dict(os.environ, PYTHONPATH=f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    done = _run(LOAD_BULLET + "print('ok')", env)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == "warning: something real\n"
+    # an import that fails still raises, and the stderr is the real one again afterwards
+    (tmp_path / "pybullet.py").write_text("raise ImportError('no pybullet here')\n")
+    guarded = "".join(f"    {line}\n" for line in LOAD_BULLET.splitlines())
+    code = (
+        "import sys\ntry:\n" + guarded + "except ImportError as e:\n    print(e, file=sys.stderr)\n"
+    )
+    done = _run(code, env)
+    assert done.returncode == 0 and done.stderr == "no pybullet here\n"
