@@ -8,6 +8,7 @@ of a job shares.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import gc
 import os
@@ -129,6 +130,10 @@ def stop_signals_noted() -> Iterator[list[int]]:
         yield caught
 
 
+_UNFREEZE_AT_EXIT = False
+"""Whether settle_heap has registered ``gc.unfreeze`` to run at exit."""
+
+
 def settle_heap() -> None:
     """Collect once, then exempt every object alive now from the cyclic garbage collector.
 
@@ -137,6 +142,15 @@ def settle_heap() -> None:
     200,000 in an eval worker, torch's mostly), tens of milliseconds each, a few times a
     minute of episodes.  Objects made later are collected as usual; those alive now
     are never freed by the collector, only by reference counting, so call it once, after the
-    setup, not per episode."""
+    setup, not per episode.
+
+    At interpreter exit they are handed back to the collector (``gc.unfreeze``), so that the
+    shutdown collection frees them as it would have: otherwise extension modules that check
+    for leaks at shutdown report every object still alive (nanobind, in triton, which torchrl
+    imports: pages of "nanobind: leaked ..." after a pytest run that had both)."""
+    global _UNFREEZE_AT_EXIT
     gc.collect()
     gc.freeze()
+    if not _UNFREEZE_AT_EXIT:
+        atexit.register(gc.unfreeze)
+        _UNFREEZE_AT_EXIT = True

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import gc
+import subprocess
+import sys
 import weakref
 from collections.abc import Iterator
 from pathlib import Path
@@ -90,6 +92,26 @@ def test_settle_heap_exempts_what_exists_and_still_collects_what_comes(unfrozen:
     later = weakref.ref(_Cycle())
     gc.collect()
     assert later() is None
+
+
+def test_settled_objects_are_freed_at_exit() -> None:
+    # Handed back to the collector at exit: the shutdown collection frees what settle_heap
+    # exempted (else nanobind, in triton, reports every such object as leaked).
+    code = (
+        "import sys\n"
+        "from adp.jobenv import settle_heap\n"
+        "class C:\n"
+        "    def __init__(self): self.me = self\n"
+        "    def __del__(self): sys.stdout.write('freed\\n'); sys.stdout.flush()\n"
+        "C()\n"  # garbage, but of a cycle: left for the collector
+        "settle_heap()\n"  # (collected here; make one that lives until exit)
+        "c = C()\n"
+        "settle_heap()\n"
+        "del c\n"  # unreachable now, but frozen: only the exit collection can free it
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["freed", "freed"]
 
 
 def test_eval_worker_settles_the_heap_once_its_environment_is_built(
