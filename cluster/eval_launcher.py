@@ -59,6 +59,8 @@ def task_command(args: argparse.Namespace, plan: EvalPlan, out: Path, launcher: 
     cmd += ["--runs", str(plan.runs), "--seed", str(plan.base_seed), "--workers", "1"]
     if plan.policy is not None:
         cmd += ["--policy", str(plan.policy)]
+    if plan.label is not None:
+        cmd += ["--label", plan.label]
     if getattr(args, "config", None) is not None:
         cmd += ["--config", str(Path(args.config).resolve())]
     cmd += ["--out", str(out)]

@@ -62,6 +62,23 @@ def test_round_trip() -> None:
 def test_key() -> None:
     r = make_record(method="MPPI-ADP", world_id=4, max_speed=2.0, seed=9)
     assert r.key() == RunKey("MPPI-ADP", "barn", 4, 2.0, 9, "policies/adp.pt", 7)
+    labelled = make_record(method="MPPI-ADP", world_id=4, max_speed=2.0, seed=9, label="mine")
+    assert labelled.key() == RunKey("MPPI-ADP", "barn", 4, 2.0, 9, "policies/adp.pt", 7, "mine")
+    assert labelled.key() != r.key()
+
+
+def test_label_is_optional_in_the_line_and_names_the_row() -> None:
+    plain = make_record()
+    assert "label" not in plain.to_dict() and plain.row == plain.method == "ADP"
+    labelled = make_record(label="ADP (committed)")
+    data = json.loads(labelled.to_json())
+    assert data["label"] == "ADP (committed)" and labelled.row == "ADP (committed)"
+    assert RunRecord.from_dict(data) == labelled
+    data.pop("label")
+    assert RunRecord.from_dict(data) == plain
+    for bad in ("", "  ", 3):
+        with pytest.raises(ResultsError, match="field 'label'"):
+            RunRecord.from_dict({**plain.to_dict(), "label": bad})
 
 
 def test_json_integers_accepted_for_floats() -> None:

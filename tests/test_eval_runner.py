@@ -46,6 +46,27 @@ def test_eval_writes_records_and_resumes(generated_worlds, tmp_path, capsys) -> 
     assert "already in" in capsys.readouterr().err
 
 
+def test_eval_label_makes_a_row_of_its_own(generated_worlds, tmp_path, capsys) -> None:
+    # One method evaluated twice into one file, told apart in the table by --label.
+    out = tmp_path / "r.jsonl"
+    base = ["eval", "--method", "DWA-ADP", "--policy", "ddp", "--worlds", str(generated_worlds),
+            "--ids", "0", "--max-speed", "2.0", "--runs", "1", "--out", str(out)]  # fmt: skip
+    assert main(base) == 0
+    assert main([*base, "--label", "DWA-ADP (again)"]) == 0
+    assert main([*base, "--label", "DWA-ADP (again)"]) == 0  # resumes: nothing new
+    recs = read_records(out)
+    assert [r.label for r in recs] == [None, "DWA-ADP (again)"]
+    assert recs[0].key()[:-1] == recs[1].key()[:-1]  # the same run otherwise
+    capsys.readouterr()
+    assert main(["export", str(out), "--format", "csv"]) == 0
+    rows = [line.split(",")[2] for line in capsys.readouterr().out.splitlines()[1:]]
+    assert rows == ["DWA-ADP", "DWA-ADP (again)"]
+    # a label that is a method's name would put these runs in that method's row
+    with pytest.raises(SystemExit):
+        main([*base, "--label", "DWA"])
+    assert "is a method's name" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_eval_with_two_workers_matches_one(generated_worlds, tmp_path) -> None:
     def run(workers: int) -> list[dict]:

@@ -67,6 +67,48 @@ def test_rows_in_paper_order_and_families(synthetic: list[RunRecord]) -> None:
     ]
 
 
+def test_labelled_runs_are_rows_of_their_own_after_their_method() -> None:
+    def runs(method: str, label: str | None, kind: str, policy: str | None) -> list[RunRecord]:
+        return [
+            make_record(
+                method=method,
+                label=label,
+                world_id=w,
+                seed=s,
+                policy_path=policy,
+                policy_version=None,
+                **outcome(kind),
+            )
+            for w in (0, 1)
+            for s in range(4)
+        ]
+
+    records = [
+        *runs("MPPI-ADP", "MPPI-ADP (this run)", "collision", "runs/debug/policy-3.pt"),
+        *runs("DDP", None, "success", None),
+        *runs("MPPI-ADP", "MPPI-ADP (committed)", "success", "results/policies/mppi-adp.pt"),
+        *runs("MPPI-DDP", None, "timeout", None),
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResultsWarning)  # one policy per row: no mixing warning
+        table = build_table(records, kind="main")
+    (panel,) = table.panels
+    assert panel.sections == (
+        ("MPPI-DDP", "MPPI-ADP (committed)", "MPPI-ADP (this run)"),
+        ("DDP",),
+    )
+    assert table.cell("MPPI-ADP (this run)", 1.5).metrics.collision == 1.0
+    assert table.cell("MPPI-ADP (committed)", 1.5).metrics.success == 1.0
+    md = render(table, "md")
+    assert "| MPPI-ADP (this run) | 0.00 |" in md and "| MPPI-ADP (committed) | **100.00** |" in md
+    only = build_table(records, kind="main", methods=["MPPI-ADP (committed)"])
+    assert only.panels[0].methods == ("MPPI-ADP (committed)",)
+    # A label on the runs of two methods would average different methods.
+    mixed = [*records, *runs("DWA-ADP", "MPPI-ADP (this run)", "success", "x.pt")]
+    with pytest.raises(ResultsError, match="row 'MPPI-ADP \\(this run\\)' would mix runs of"):
+        build_table(mixed, kind="main")
+
+
 def test_method_order() -> None:
     names = ["Zed", "ADP", "DWA", "ADP-Dec", "alpha", "MPPI-ADP", "Log-MPPI"]
     assert ordered_methods(names) == [

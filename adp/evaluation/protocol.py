@@ -23,7 +23,7 @@ WorldKey = tuple[str, int]
 """(world_dir, world_id)."""
 
 CellKey = tuple[str, float]
-"""(method, max_speed)."""
+"""(row, max_speed): the row is the method, or the runs' label (``RunRecord.row``)."""
 
 
 @dataclass(frozen=True)
@@ -49,9 +49,10 @@ class WorldSummary:
 
 @dataclass(frozen=True)
 class CellSummary:
-    """One method at one speed, averaged over its worlds."""
+    """One method (or labelled row) at one speed, averaged over its worlds."""
 
     method: str
+    """The row's name: the method, or the label of its runs (``RunRecord.row``)."""
     max_speed: float
     worlds: tuple[WorldSummary, ...]
     metrics: Metrics
@@ -109,11 +110,11 @@ def _mean_metrics(items: Sequence[Metrics]) -> Metrics:
 
 
 def summarize_world(runs: Sequence[RunRecord]) -> WorldSummary:
-    """Trimmed means of the runs of one world (one method, one speed)."""
+    """Trimmed means of the runs of one world (one method or labelled row, one speed)."""
     if not runs:
         raise ValueError("summarize_world: no runs")
     first = runs[0]
-    cells = {(r.method, r.max_speed, r.world_dir, r.world_id) for r in runs}
+    cells = {(r.row, r.max_speed, r.world_dir, r.world_id) for r in runs}
     if len(cells) != 1:
         raise ValueError(
             f"summarize_world: runs of several method/speed/world cells: {sorted(cells)}"
@@ -156,8 +157,8 @@ def drop_duplicates(records: Iterable[RunRecord]) -> list[RunRecord]:
     if dropped:
         detail = ", ".join(f"{m}: {n}" for m, n in sorted(dropped.items()))
         warnings.warn(
-            f"ignored {sum(dropped.values())} duplicate runs (same method, world, speed, seed "
-            f"and policy; the first one is kept) -- {detail}",
+            f"ignored {sum(dropped.values())} duplicate runs (same method, world, speed, seed, "
+            f"policy and label; the first one is kept) -- {detail}",
             ResultsWarning,
             stacklevel=2,
         )
@@ -165,7 +166,8 @@ def drop_duplicates(records: Iterable[RunRecord]) -> list[RunRecord]:
 
 
 def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
-    """Per (method, max speed): the mean over worlds of the trimmed world means.
+    """Per (row, max speed): the mean over worlds of the trimmed world means; the row is the
+    method, or the label of the runs that have one (``RunRecord.row``).
 
     Expects records without duplicates (see :func:`drop_duplicates`).  Warns when one cell
     mixes runs of several policies (the table would average different models).
@@ -175,7 +177,7 @@ def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
     )
     policies: dict[CellKey, set[tuple[str | None, int | None]]] = defaultdict(set)
     for r in records:
-        cell = (r.method, r.max_speed)
+        cell = (r.row, r.max_speed)
         by_world[cell][(r.world_dir, r.world_id)].append(r)
         policies[cell].add((r.policy_path, r.policy_version))
     out: dict[CellKey, CellSummary] = {}

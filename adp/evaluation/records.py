@@ -12,6 +12,10 @@ A line looks like (one line in the file, wrapped here)::
      "optimal_time_s": 5.6, "score": 0.4902, "planner_us_mean": 812.5,
      "planner_us_max": 2210.0, "policy_path": "results/policies/adp.pt",
      "policy_version": 40, "software_version": "0.1.0"}
+
+A run evaluated with ``adp eval --label NAME`` also has ``"label": "NAME"``, the name of its row
+in the tables (two evaluations of one method with different policies, side by side); the key
+is left out when there is no label, so such lines read as before.
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ class RunKey(NamedTuple):
     seed: int
     policy_path: str | None
     policy_version: int | None
+    label: str | None = None
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,13 @@ class RunRecord:
     """Version of that checkpoint (``policy-<v>.pt``), None if unknown or no policy."""
     software_version: str
     """``adp`` version (and, if known, commit) that produced the run."""
+    label: str | None = None
+    """Name of the run's row in the tables (``adp eval --label``); None: the method's name."""
+
+    @property
+    def row(self) -> str:
+        """The table row the run counts in: its label, else its method."""
+        return self.label if self.label is not None else self.method
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -110,10 +122,14 @@ class RunRecord:
             self.seed,
             self.policy_path,
             self.policy_version,
+            self.label,
         )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"v": SCHEMA_VERSION, **dataclasses.asdict(self)}
+        data = {"v": SCHEMA_VERSION, **dataclasses.asdict(self)}
+        if data["label"] is None:
+            del data["label"]  # optional: unlabelled lines stay as they always were
+        return data
 
     def to_json(self) -> str:
         """One line of JSON without the trailing newline."""
@@ -133,11 +149,11 @@ class RunRecord:
         unknown = sorted(set(data) - set(names) - {"v"})
         if unknown:
             raise ResultsError(f"{source}: field {unknown[0]!r}: unknown field")
-        missing = [n for n in names if n not in data]
+        missing = [n for n in names if n not in data and n not in _OPTIONAL_FIELDS]
         if missing:
             raise ResultsError(f"{source}: field {missing[0]!r}: missing")
         try:
-            return cls(**{n: data[n] for n in names})
+            return cls(**{n: data[n] for n in names if n in data})
         except RecordError as exc:
             raise ResultsError(f"{source}: {exc}") from None
 
@@ -150,6 +166,10 @@ class RunRecord:
                 f"{source}: not valid JSON ({exc.msg} at column {exc.colno})"
             ) from None
         return cls.from_dict(data, source=source)
+
+
+_OPTIONAL_FIELDS = frozenset({"label"})
+"""Fields a line may leave out (the dataclass default applies)."""
 
 
 def _check_str(name: str, value: Any, *, optional: bool = False) -> None:
@@ -214,3 +234,4 @@ def _validate(r: RunRecord) -> None:
     if r.policy_version is not None and r.policy_path is None:
         raise RecordError("policy_version", "set while policy_path is null")
     _check_str("software_version", r.software_version)
+    _check_str("label", r.label, optional=True)

@@ -146,6 +146,7 @@ def _eval(args: argparse.Namespace, early: list[int]) -> int:
         policy=args.policy,
         env=env_cfg,
         actions=actions,
+        label=args.label,
     )
     if args.slurm:
         return _submit_slurm(args, plan)
@@ -186,6 +187,19 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         help="training config (YAML) whose action ranges and decision timing the policy "
         "expects (default: the config of the --policy's run directory, else the defaults)",
     )
+
+
+def _label(text: str) -> str:
+    from adp.evaluation.method_names import ABLATION_NAMES, METHOD_NAMES
+
+    label = text.strip()
+    if not label:
+        raise argparse.ArgumentTypeError("expected a non-empty row name")
+    if label in METHOD_NAMES + ABLATION_NAMES:
+        raise argparse.ArgumentTypeError(
+            f"{label!r} is a method's name; a label names a row of its own, e.g. '{label} (mine)'"
+        )
+    return label
 
 
 def register_run(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -235,6 +249,14 @@ def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
         help="comma-separated maximum speeds, m/s (default 1.5)",
     )
     p.add_argument("--runs", type=int, default=20, help="runs per world and speed (default 20)")
+    p.add_argument(
+        "--label",
+        type=_label,
+        default=None,
+        metavar="NAME",
+        help="name of these runs' row in adp export's tables (default: the method's name), e.g. "
+        "to show one method with two policies side by side; stored in each record",
+    )
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", required=True, help="results file (JSON lines), appended to")
     p.add_argument("--slurm", action="store_true", help="submit as a SLURM array job instead")

@@ -48,6 +48,8 @@ class EvalPlan:
     env: EnvConfig | None = None
     actions: ActionsConfig | None = None
     """The action ranges the policy was trained with (default ranges when None)."""
+    label: str | None = None
+    """Row name of these runs in the tables (``adp eval --label``); None: the method's name."""
 
     def tasks(self) -> list[tuple[int, float, int]]:
         """(world id, max speed, seed) of every run, world-major."""
@@ -112,7 +114,7 @@ def _run_task(task: tuple[int, float, int]) -> RunRecord:
     res = run_episode(
         env, method, source, world_dir_name=plan.world_dir_name, world_id=world_id, seed=seed
     )
-    return res.record
+    return res.record if plan.label is None else replace(res.record, label=plan.label)
 
 
 # --- parent side ----------------------------------------------------------------------------
@@ -161,7 +163,14 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
     todo = []
     for w, s, seed in plan.tasks():
         key = RunKey(
-            plan.method, plan.world_dir_name, w, float(s), seed, plan.policy, policy_version
+            plan.method,
+            plan.world_dir_name,
+            w,
+            float(s),
+            seed,
+            plan.policy,
+            policy_version,
+            plan.label,
         )
         if key not in done:
             todo.append((w, s, seed))

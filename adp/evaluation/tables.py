@@ -4,6 +4,8 @@ Three kinds, after the paper:
 
 - ``main`` (Table I): Task Success, Avg. Time, Avg. Score, Avg. Collision, Avg. Timeout, one
   column per max speed inside each metric, one row per method, method families separated.
+  Runs evaluated with ``adp eval --label NAME`` form a row of their own named NAME, right
+  after their method's row (e.g. one method with two policies, side by side).
 - ``hard50`` (Table II, top): Success, Avg. Time, Avg. Score over a subset of worlds (the
   hard50 split).
 - ``ablation`` (Table III): the same three metrics for ADP-Unc / ADP-Dec / ADP-Inc and for
@@ -20,7 +22,8 @@ from __future__ import annotations
 import csv
 import io
 import warnings
-from collections.abc import Collection, Sequence
+from collections import defaultdict
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 from adp.evaluation.method_names import (
@@ -28,7 +31,7 @@ from adp.evaluation.method_names import (
     ABLATION_NAMES,
     ABLATION_TRAIN_NAMES,
     METHOD_NAMES,
-    ordered_methods,
+    method_sort_key,
 )
 from adp.evaluation.protocol import (
     FAILED_RUN_TIME_S,
@@ -148,14 +151,44 @@ def _family(method: str) -> str:
     return "other"
 
 
-def _sections(methods: Sequence[str]) -> tuple[tuple[str, ...], ...]:
+def _sections(rows: Sequence[str], method_of: Mapping[str, str]) -> tuple[tuple[str, ...], ...]:
+    def family(row: str) -> str:
+        return _family(method_of.get(row, row))
+
     out: list[list[str]] = []
-    for m in methods:
-        if out and _family(out[-1][-1]) == _family(m):
-            out[-1].append(m)
+    for row in rows:
+        if out and family(out[-1][-1]) == family(row):
+            out[-1].append(row)
         else:
-            out.append([m])
+            out.append([row])
     return tuple(tuple(s) for s in out)
+
+
+def _row_methods(records: Iterable[RunRecord]) -> dict[str, str]:
+    """The method of each row (``RunRecord.row``: the label, else the method).  A row whose
+    runs are of several methods (one label on two methods, or a label that is another
+    method's name) is an error: the table would average different methods."""
+    found: dict[str, set[str]] = defaultdict(set)
+    for r in records:
+        found[r.row].add(r.method)
+    for row, methods in sorted(found.items()):
+        if len(methods) > 1:
+            raise ResultsError(
+                f"row {row!r} would mix runs of {', '.join(sorted(methods))}: "
+                "give each evaluation its own adp eval --label"
+            )
+    return {row: methods.pop() for row, methods in found.items()}
+
+
+def _ordered_rows(rows: Iterable[str], method_of: Mapping[str, str]) -> list[str]:
+    """Distinct rows in the paper's order of their methods; a labelled row after its method's
+    own row, labels of one method in alphabetical order."""
+
+    def key(row: str) -> tuple[tuple[int, str], bool, str]:
+        method = method_of.get(row, row)
+        return (method_sort_key(method), row != method, row.casefold())
+
+    return sorted(set(rows), key=key)
 
 
 def build_table(
@@ -186,8 +219,9 @@ def build_table(
     if world_ids is not None:
         records = _restrict_worlds(records, world_ids, world_ids_source)
 
-    rows = _rows(records, kind, methods)
-    records = [r for r in records if r.method in rows]
+    method_of = _row_methods(records)
+    rows = _rows(records, kind, methods, method_of)
+    records = [r for r in records if r.row in rows]
     speed_list = _speeds(records, speeds)
     wanted = set(speed_list)
     cells = {
@@ -198,7 +232,7 @@ def build_table(
         if not any((m, s) in cells for s in speed_list):
             warnings.warn(f"method {m} has no runs in this table", ResultsWarning, stacklevel=2)
 
-    panels = _panels(kind, rows)
+    panels = _panels(kind, rows, method_of)
     shown = [c for p in panels for m in p.methods for s in speed_list if (c := cells.get((m, s)))]
     worlds_text = _check_worlds(shown)
     notes = [_runs_note(shown), f"A failed run counts {FAILED_RUN_TIME_S:g} s in Avg. Time."]
@@ -252,22 +286,27 @@ def _restrict_worlds(
     return kept
 
 
-def _rows(records: Sequence[RunRecord], kind: str, methods: Sequence[str] | None) -> list[str]:
-    present = ordered_methods(r.method for r in records)
+def _rows(
+    records: Sequence[RunRecord],
+    kind: str,
+    methods: Sequence[str] | None,
+    method_of: Mapping[str, str],
+) -> list[str]:
+    present = _ordered_rows((r.row for r in records), method_of)
     if methods is not None:
-        rows = ordered_methods(methods)
+        rows = _ordered_rows(methods, method_of)
         if not rows:
             raise ResultsError("the list of methods is empty")
         return rows
     if kind == "ablation":
-        rows = [m for m in present if m in ABLATION_NAMES]
+        rows = [m for m in present if method_of[m] in ABLATION_NAMES]
         if not rows:
             raise ResultsError(
                 f"no runs of the ablation methods ({', '.join(ABLATION_NAMES)}); "
                 f"methods found: {', '.join(present)}"
             )
     else:
-        rows = [m for m in present if m not in ABLATION_NAMES]
+        rows = [m for m in present if method_of[m] not in ABLATION_NAMES]
         if not rows:
             raise ResultsError(
                 f"only ablation methods in the runs ({', '.join(present)}); use --table ablation"
@@ -290,14 +329,18 @@ def _speeds(records: Sequence[RunRecord], speeds: Sequence[float] | None) -> lis
     return out
 
 
-def _panels(kind: str, rows: list[str]) -> tuple[Panel, ...]:
+def _panels(kind: str, rows: list[str], method_of: Mapping[str, str]) -> tuple[Panel, ...]:
     if kind != "ablation":
         metrics = MAIN_METRICS if kind == "main" else SHORT_METRICS
-        return (Panel(None, metrics, _sections(rows)),)
+        return (Panel(None, metrics, _sections(rows, method_of)),)
+
+    def of(names: Collection[str], inside: bool = True) -> list[str]:
+        return [m for m in rows if (method_of.get(m, m) in names) == inside]
+
     groups = (
-        ("Impact of Different ADP Models", [m for m in rows if m in ABLATION_MODEL_NAMES]),
-        ("Impact of Training Environment Quantity", [m for m in rows if m in ABLATION_TRAIN_NAMES]),
-        ("Other Methods", [m for m in rows if m not in ABLATION_NAMES]),
+        ("Impact of Different ADP Models", of(ABLATION_MODEL_NAMES)),
+        ("Impact of Training Environment Quantity", of(ABLATION_TRAIN_NAMES)),
+        ("Other Methods", of(ABLATION_NAMES, inside=False)),
     )
     return tuple(Panel(t, SHORT_METRICS, (tuple(ms),)) for t, ms in groups if ms)
 
