@@ -52,9 +52,11 @@ class LocalStatus:
         rate = 100.0 * sum(self.recent) / len(self.recent) if self.recent else float("nan")
         succ = "-" if not self.recent else f"{rate:.0f}% of last {len(self.recent)}"
         ver = "-" if self.version is None else str(self.version)
+        ratio = f"{self.updates / self.transitions:.2f}" if self.transitions else "-"
         return (
             f"[{elapsed:5.0f}/{budget:.0f} s] updates {self.updates}  transitions {self.transitions}"
-            f"  checkpoint v{ver}  episodes {self.episodes}  success {succ}"
+            f" ({ratio} per transition)  checkpoint v{ver}  episodes {self.episodes}"
+            f"  success {succ}"
         )
 
 
@@ -170,6 +172,8 @@ def run_local(
                 rc = 1
                 break
             if elapsed >= seconds or run.all_exited():
+                if run.all_exited():
+                    out.write("\nadp local: the run is over (the learner's stop criterion)\n")
                 break
             if time.monotonic() - last >= cfg.local.status_refresh:
                 last = time.monotonic()

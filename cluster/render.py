@@ -177,12 +177,18 @@ def render_learner(
     command: Argv | None = None,
     launcher: Sequence[str] | None = None,
 ) -> str:
-    """The learner's script: one job, a GPU (``slurm.learner_gres``) when learner.device is cuda."""
+    """The learner's script: one job, a GPU (``slurm.learner_gres``) when learner.device is cuda
+    or auto (auto falls back to the CPU where the node has none; set learner_gres to "" on a
+    cluster without GPUs)."""
     path = _run_path(run)
     slurm = config.slurm
     if command is None:
         command = learner_command(path, launcher or adp_launcher(slurm))
-    gres = slurm.learner_gres if config.learner.device == "cuda" and slurm.learner_gres else None
+    gres = (
+        slurm.learner_gres
+        if config.learner.device in ("cuda", "auto") and slurm.learner_gres
+        else None
+    )
     opts = sbatch_options(
         slurm, cpus=slurm.learner_cpus, mem=slurm.learner_mem, gres=gres, workdir=workdir
     )

@@ -1,5 +1,7 @@
 # The paper's training setup on a SLURM cluster: 75 BARN training worlds, one actor per world
-# generating two episodes per policy version, a CUDA learner with TD3 at the paper's settings.
+# generating two episodes per policy version, a learner with TD3 at the paper's settings (on
+# CUDA where the node has a GPU, else the CPU: learner.device auto), ending after max_updates.
+# Runs anywhere: `adp local --config configs/barn.yaml --actors 1` on a laptop.
 # Set slurm.partition / account / env_setup for your cluster, e.g.
 #   adp config show configs/barn.yaml slurm.partition=gpu slurm.env_setup='source ~/adp/.venv/bin/activate'
 run:
@@ -12,7 +14,7 @@ env:
   max_speed: 2.0
   decision_period: 0.25
   planner_rate: 20.0
-  max_decisions: 200
+  # Episodes end by the BARN rules (goal, collision, 100 s timeout): no decision cap.
 
 actors:
   count: 75                  # one per training world (round robin)
@@ -23,7 +25,7 @@ actors:
   world_assignment: round_robin
 
 learner:
-  device: cuda
+  device: auto
   threads: 4
   batch_size: 128
   actor_lr: 1.0e-5
@@ -36,8 +38,10 @@ learner:
   policy_delay: 2
   replay_size: 200_000
   warmup_transitions: 1024
-  updates_per_transition: 1.0
-  checkpoint_every: 1024
+  updates_per_transition: 1.0   # held both ways: the actors wait while the learner catches up
+  max_updates: 1_000_000        # the stop criterion
+  critic_warmup_updates: 2048
+  checkpoint_every: 10_000      # archived copies for the learning curves
   keep_checkpoints: 10
   critic_hidden: [512, 256]
 

@@ -45,7 +45,8 @@ def test_shipped_configs_match_their_purpose() -> None:
     barn = load_config(REPO / "configs" / "barn.yaml")
     assert debug.actors.count == 1 and debug.learner.device == "cpu"
     assert debug.learner.warmup_transitions <= 512 and debug.learner.checkpoint_every <= 500
-    assert barn.learner.device == "cuda" and 75 <= barn.actors.count <= 250
+    assert barn.learner.device == "auto" and 75 <= barn.actors.count <= 250
+    assert barn.learner.max_updates > 0, "barn.yaml must end by itself"
     # The paper's TD3 settings.
     lr = barn.learner
     assert (lr.batch_size, lr.actor_lr, lr.critic_lr, lr.gamma, lr.n_step) == (
@@ -62,8 +63,10 @@ def test_shipped_configs_match_their_purpose() -> None:
 def test_defaults_follow_reference() -> None:
     cfg = default_config()
     sched = cfg.actions.schedule
+    # The public code's ranges, but p widened above DDP's 1.7 (to 2.4) so that DDP's p lies in
+    # the middle of its range and the policy can move both ways from it.
     assert (sched.p, sched.T, sched.N, sched.alpha) == (
-        (1.0, 1.7),
+        (1.0, 2.4),
         (1.6, 2.2),
         (15, 22),
         (0.0, 0.6),
@@ -77,19 +80,17 @@ def test_defaults_follow_reference() -> None:
     )
     assert cfg.actions.unconstrained.steps == 20 and cfg.actions.unconstrained.dt == (0.02, 0.18)
     r = cfg.env.reward
-    assert (r.success, r.collision, r.timeout, r.time, r.progress) == (
-        50.0,
-        -100.0,
-        -100.0,
-        -0.5,
-        10.0,
-    )
+    # No timeout reward: the BARN timeout truncates (the observation has no clock).
+    assert (r.success, r.collision, r.time, r.progress) == (50.0, -100.0, -0.5, 10.0)
+    assert not hasattr(r, "timeout")
     assert (r.obstacle_distance, r.obstacle_beams) == (0.05, 10)
+    # No decision cap: the BARN rules (goal, collision, 100 s) end an episode.
     assert (cfg.env.decision_period, cfg.env.planner_rate, cfg.env.max_decisions) == (
         0.25,
         20.0,
-        200,
+        0,
     )
+    assert cfg.env.timeout == 100.0
     assert (cfg.actors.noise_start, cfg.actors.noise_end, cfg.actors.episodes_per_policy) == (
         0.15,
         0.05,
@@ -146,8 +147,8 @@ def test_unknown_nested_key_lists_valid_keys_of_that_level(tmp_path: Path) -> No
         ("local:\n  budget: 10 minutes\n", ["local.budget", "'10 minutes'"]),
         # Cross-field rules name the key and the values involved.
         (
-            "actions:\n  schedule:\n    initial:\n      p: 2.0\n",
-            ["actions.schedule.initial.p = 2.0", "[1.0, 1.7]"],
+            "actions:\n  schedule:\n    initial:\n      p: 2.5\n",
+            ["actions.schedule.initial.p = 2.5", "[1.0, 2.4]"],
         ),
         ("eval:\n  runs: 10\n  trim: 5\n", ["eval.trim = 5", "runs = 10"]),
         (

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adp.checkpoints import latest_version, load_policy
+from adp.checkpoints import latest_version, load_policy, read_latest
 from adp.config import config_hash, load_config
 from adp.rundir import RunDir
 from adp.runstate import read_metrics
@@ -41,11 +41,11 @@ def make_run(tmp_path: Path, overrides: list[str]) -> RunDir:
     return RunDir.create(tmp_path / "run", cfg)
 
 
-def write_episodes(rd: RunDir, count: int, steps: int = 25, actor: int = 0) -> int:
-    rng = np.random.default_rng(0)
+def write_episodes(rd: RunDir, count: int, steps: int = 25, actor: int = 0, start: int = 0) -> int:
+    rng = np.random.default_rng(start)
     h = config_hash(rd.config)
     rd.ensure_actor_dir(actor)
-    for i in range(count):
+    for i in range(start, start + count):
         ep = synthetic_episode(rng, n=steps, terminal="terminated" if i % 2 else "truncated")
         write_synthetic(
             rd.episode_path(actor, i), ep, foxglove=False, actor_id=actor, world_id=i % 4,
@@ -73,8 +73,8 @@ def check_exactly_once(rd: RunDir, transitions: int, episodes: int) -> None:
     assert st.replay_len == transitions
     assert rd.ready_episodes() == [], "every consumed file is deleted"
     records, _ = read_metrics(rd.metrics_path("learner"))
-    eps = {(r.actor_id, r.episode_index) for r in records if type(r).KIND == "episode"}
-    assert len(eps) == episodes
+    eps = [(r.actor_id, r.episode_index) for r in records if type(r).KIND == "episode"]
+    assert sorted(eps) == [(0, i) for i in range(episodes)], "each episode's line exactly once"
 
 
 @pytest.mark.slow
@@ -88,9 +88,49 @@ def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
     assert (rd.quarantine_dir / "actor-000-ep-000099.mcap").exists()
     assert "quarantined actor-000-ep-000099.mcap" in rd.log_path("learner").read_text()
     v = latest_version(rd.checkpoints_dir)
-    assert v is not None and v >= 2
+    assert v is not None
     actor, meta = load_policy(rd.checkpoint_path(v))
     assert meta.updates == 120 and meta.config_hash == config_hash(rd.config)
+    # max_updates ends the run (STOP for the actors); checkpoint_every=40 archives the version.
+    assert rd.stop_path.exists()
+    assert (rd.checkpoints_dir / "archive" / rd.checkpoint_path(v).name).exists()
+
+
+@pytest.mark.slow
+def test_learner_publishes_a_version_only_once_caught_up(tmp_path) -> None:
+    """updates_per_transition holds both ways: no update ahead of the data, and no new
+    version (which lets the actors go on) while the learner is behind, so that many actors
+    cannot outrun one learner.  Before, it published every checkpoint_every (40) updates."""
+    rd = make_run(tmp_path, [*SMALL, "learner.updates_per_transition=0.5"])
+    write_episodes(rd, 8)  # 200 transitions: 100 updates
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    env.pop("ADP_FAILPOINT", None)
+    proc = subprocess.Popen([*ADP, "learner", "--run-dir", str(rd.path)], env=env)
+    try:
+
+        def wait_for_updates(n: int) -> None:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                latest = read_latest(rd.checkpoints_dir)
+                if latest is not None and latest["updates"] >= n:
+                    return
+                time.sleep(0.2)
+            raise AssertionError(f"no version with {n} updates: {read_latest(rd.checkpoints_dir)}")
+
+        wait_for_updates(100)
+        write_episodes(rd, 4, start=8)  # 100 more: 150 updates in all
+        wait_for_updates(150)
+        rd.stop_path.touch()
+        assert proc.wait(timeout=60) == 0
+    finally:
+        proc.kill()
+        proc.wait()
+    records, _ = read_metrics(rd.metrics_path("learner"))
+    checkpoints = [r for r in records if type(r).KIND == "checkpoint"]
+    assert checkpoints[0].updates == 100 and checkpoints[-1].updates == 150
+    assert all(c.updates == c.transitions_seen // 2 for c in checkpoints), checkpoints
+    ratios = [r.extra["updates_per_transition"] for r in records if type(r).KIND == "update"]
+    assert ratios and max(ratios) <= 0.5 and ratios[-1] == 0.5
 
 
 @pytest.mark.slow

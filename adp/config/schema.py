@@ -63,7 +63,6 @@ class RewardConfig:
 
     success: float = opt(50.0, "Reward on reaching the goal (within 1 m).")
     collision: float = opt(-100.0, "Reward on a collision; the episode ends.", le=0.0)
-    timeout: float = opt(-100.0, "Reward when the episode runs out of decisions or time.", le=0.0)
     time: float = opt(-0.5, "Reward added at every decision (a time penalty).", le=0.0)
     progress: float = opt(
         10.0,
@@ -109,7 +108,11 @@ class EnvConfig:
         "(v, w) is checked at 50-240 Hz.",
         gt=0.0,
     )
-    max_decisions: int = opt(200, "Decisions per episode before it ends as a timeout.", ge=1)
+    max_decisions: int = opt(
+        0,
+        "Cap on the decisions per episode, which then truncates (0: none, the BARN timeout ends it).",
+        ge=0,
+    )
     timeout: float = opt(
         100.0, "Simulated seconds per episode before it ends as a timeout (BARN: 100 s).", gt=0.0
     )
@@ -152,7 +155,11 @@ class ScheduleActions:
     """Decremental and incremental modes: ranges of (p, T, N, alpha) the action maps onto."""
 
     p: tuple[float, float] = opt(
-        (1.0, 1.7), "[low, high] of the temporal-distribution exponent p.", gt=0.0, ordered=True
+        (1.0, 2.4),
+        "[low, high] of the temporal-distribution exponent p (DDP's 1.7 in the middle: exploration "
+        "and the policy can move both ways from it; the public code's range is [1.0, 1.7]).",
+        gt=0.0,
+        ordered=True,
     )
     T: tuple[float, float] = opt(
         (1.6, 2.2), "[low, high] of the rollout horizon T (s).", gt=0.0, ordered=True
@@ -248,7 +255,13 @@ class TransportConfig:
         False, "Also record Foxglove-viewable topics (scan, pose, plans) in each episode file."
     )
     compression: Literal["none", "zstd", "lz4"] = opt(
-        "zstd", "Chunk compression of the episode files."
+        "lz4", "Chunk compression of the episode files."
+    )
+    notify: bool = opt(
+        True,
+        "Wake the learner and actors as soon as an episode file or a checkpoint lands (Linux "
+        "inotify; the polling intervals remain the fallback, e.g. for writes from other NFS "
+        "nodes); false: polling only.",
     )
 
 
@@ -271,6 +284,13 @@ class ActorsConfig:
         "Learner updates over which the noise decays linearly from noise_start to noise_end.",
         ge=1,
     )
+    max_speeds: tuple[float, ...] = opt(
+        (1.0, 1.5, 2.0),
+        "Maximum speeds (m/s) an actor trains at, in turn by episode (the evaluated speeds; the "
+        "observation carries the speed).",
+        gt=0.0,
+        le=2.0,
+    )
     world_assignment: Literal["round_robin", "random"] = opt(
         "round_robin",
         "round_robin: actor i runs worlds i, i+count, ... in turn; random: a uniform draw per episode.",
@@ -285,6 +305,8 @@ class ActorsConfig:
     max_episodes: int = opt(0, "Stop after this many episodes (0: run until stopped).", ge=0)
 
     def check(self) -> Problems:
+        if not self.max_speeds:
+            yield "max_speeds", "must list at least one speed"
         if self.poll_max_interval < self.poll_interval:
             yield (
                 "poll_max_interval",
@@ -296,7 +318,9 @@ class ActorsConfig:
 class LearnerConfig:
     """The TD3 learner (REFERENCE "RL setup")."""
 
-    device: Literal["cpu", "cuda"] = opt("cpu", "Torch device of the learner.")
+    device: Literal["auto", "cpu", "cuda"] = opt(
+        "auto", "Torch device of the learner: auto (CUDA where there is one, else the CPU), cpu or cuda."
+    )
     threads: int = opt(1, "Torch CPU threads of the learner.", ge=1)
     batch_size: int = opt(128, "Transitions per gradient update.", ge=1)
     actor_lr: float = opt(1e-5, "Adam learning rate of the actor.", gt=0.0)
@@ -309,9 +333,17 @@ class LearnerConfig:
     policy_delay: int = opt(2, "Critic updates per actor and target update.", ge=1)
     replay_size: int = opt(200_000, "Capacity of the replay buffer (transitions).", ge=1)
     warmup_transitions: int = opt(1024, "Transitions ingested before the first update.", ge=1)
+    critic_warmup_updates: int = opt(
+        1000,
+        "Updates at the start that train only the critics (and their targets): the actor is not "
+        "trained on a random critic.",
+        ge=0,
+    )
     updates_per_transition: float = opt(
         1.0,
-        "Gradient updates allowed per ingested transition (1024 collected -> 1024 updates).",
+        "Gradient updates per ingested transition, held both ways: the learner waits for data, "
+        "and a new policy version (which lets the actors go on) is published only once the "
+        "learner has caught up.",
         gt=0.0,
     )
     checkpoint_every: int = opt(1024, "Publish a policy checkpoint every this many updates.", ge=1)
@@ -371,7 +403,9 @@ class SlurmConfig:
     learner_cpus: int = opt(4, "CPUs of the learner job.", ge=1)
     learner_mem: str = opt("16G", "Memory of the learner job.", pattern=MEMORY_PATTERN)
     learner_gres: str = opt(
-        "gpu:1", "Generic resources of the learner job, requested only when learner.device is cuda."
+        "gpu:1",
+        "Generic resources of the learner job, requested when learner.device is cuda or auto "
+        "(empty: none).",
     )
     actors_per_task: int = opt(
         1,

@@ -80,6 +80,8 @@ def evaluation_environment(cfg: Config | None) -> tuple[EnvConfig | None, Action
 def eval_env_config(cfg: EnvConfig | None) -> EnvConfig:
     """Evaluation runs until the BARN outcome: decisions never cut an episode short."""
     c = cfg or EnvConfig()
+    if c.max_decisions == 0:  # no cap
+        return c
     need = math.ceil((c.timeout + 10.0) / c.decision_period)
     return replace(c, max_decisions=max(c.max_decisions, need))
 
