@@ -3,10 +3,14 @@
 #   adp config show configs/debug.yaml --comments     # every key, with its description
 run:
   name: debug
-  world_ids: [0, 1, 2, 3]   # four of the easier worlds instead of the 75 training worlds
+  # Four training worlds instead of all 75: the least challenging four of the train split
+  # (the last train ids in "hardest_first" of adp/data/splits.json, the split's difficulty
+  # order, 0 = hardest: at 141-146 of 300).  Training never uses test worlds
+  # (tests/test_quickstart.py).
+  world_ids: [24, 73, 176, 277]
 
 env:
-  planner: dwa
+  planner: mppi               # method MPPI-ADP (the MPPI planner, decremental schedule)
   action_mode: decremental
   max_speed: 2.0
 

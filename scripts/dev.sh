@@ -12,6 +12,15 @@ log() { printf '\033[1m[adp setup]\033[0m %s\n' "$*" >&2; }
 
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
+quietly() {
+    # Run "$@" with its output in the log file $1 (pip's and setuptools' chatter: notices,
+    # setuptools' experimental-config warnings); print the log only if the command fails.
+    local logfile=$1; shift
+    if ! "$@" >"$logfile" 2>&1; then
+        cat "$logfile" >&2; log "failed: $* (log above, also in $logfile)"; exit 1
+    fi
+}
+
 APT_UPDATED=0
 apt_install() {
     # Install the Debian packages among "$@" that are not installed yet.
@@ -56,28 +65,51 @@ setup_python() {
     want=$(sha256sum pyproject.toml | cut -d' ' -f1)
     if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
         log "installing Python packages into .venv (torch is large: about a minute)"
-        "$VENV/bin/python" -m pip install -q --upgrade pip setuptools wheel
-        "$VENV/bin/python" -m pip install -q -e ".[dev]"
+        quietly "$VENV/.adp-deps.log" "$VENV/bin/python" -m pip install -q --upgrade pip setuptools wheel
+        quietly "$VENV/.adp-deps.log" "$VENV/bin/python" -m pip install -q -e ".[dev]"
         echo "$want" > "$stamp"
     fi
     log "building adp._core"
-    local buildlog="$VENV/.adp-build.log"
-    if ! "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e . >"$buildlog" 2>&1; then
-        cat "$buildlog" >&2; log "build failed (log above)"; exit 1
-    fi
+    quietly "$VENV/.adp-build.log" "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e .
     # A stale adp.egg-info at the root would shadow the installed entry points.
     rm -rf "$ROOT/adp.egg-info"
 }
 
+# The quick start's evaluation worlds: six test-split worlds, the nearest in difficulty to the
+# four training worlds of configs/debug.yaml (positions 139-148 of "hardest_first" in
+# adp/data/splits.json; the training worlds are at 141-146).  tests/test_quickstart.py checks
+# that they are in the test split.
+QUICKSTART_TEST_IDS=115,158,198,237,254,281
+COMMITTED_POLICY=results/policies/mppi-adp.pt
+
 cmd_main() {
-    # The local two-core training on the default worlds (configs/debug.yaml: one learner, one
-    # actor, a budget of minutes), then a short evaluation of its last checkpoint and its table.
+    # The local two-core training on four training worlds (configs/debug.yaml: MPPI-ADP, one
+    # learner, one actor, a budget of minutes), then a comparison on six test worlds at 2 m/s,
+    # 4 runs each: the DDP counterpart (MPPI-DDP), the policy just trained, and the committed
+    # policy of the same method when there is one; one table.
     setup_python
     local run=runs/debug budget=${ADP_BUDGET:-}
     "$VENV/bin/adp" local --config configs/debug.yaml --run-dir "$run" ${budget:+--budget "$budget"}
-    "$VENV/bin/adp" eval --method DWA-ADP --policy "$run" --ids 4-7 --max-speed 2.0 --runs 2 \
-        --workers 2 --out "$run/eval/quickstart.jsonl"
-    "$VENV/bin/adp" export "$run/eval/quickstart.jsonl" --format md --out "$run/eval/quickstart.md"
+    local out=$run/eval/quickstart.jsonl barn=${ADP_BARN_DIR:-$ROOT/../shared/barn}
+    local worlds=(--ids "$QUICKSTART_TEST_IDS")
+    # --split test makes adp eval refuse any id outside the test split; without the official
+    # worlds the same ids of the generated set are used.
+    [ -d "$barn/grid_files" ] && worlds=(--split test "${worlds[@]}")
+    local common=("${worlds[@]}" --max-speed 2.0 --runs 4 --workers 2 --out "$out")
+    # A fresh file: a second `main` trains on, and its newer policy gets the same row.
+    rm -f "$out"
+    log "evaluating on test worlds $QUICKSTART_TEST_IDS: MPPI-DDP"
+    "$VENV/bin/adp" eval --method MPPI-DDP "${common[@]}"
+    log "evaluating MPPI-ADP with this run's latest policy ($run)"
+    "$VENV/bin/adp" eval --method MPPI-ADP --policy "$run" --label "MPPI-ADP (this run)" "${common[@]}"
+    if [ -f "$COMMITTED_POLICY" ]; then
+        log "evaluating MPPI-ADP with the committed policy ($COMMITTED_POLICY)"
+        "$VENV/bin/adp" eval --method MPPI-ADP --policy "$COMMITTED_POLICY" \
+            --label "MPPI-ADP (committed)" "${common[@]}"
+    else
+        log "skipping MPPI-ADP with the committed policy: $COMMITTED_POLICY does not exist yet"
+    fi
+    "$VENV/bin/adp" export "$out" --format md --out "$run/eval/quickstart.md"
     cat "$run/eval/quickstart.md"
 }
 

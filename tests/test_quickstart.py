@@ -73,3 +73,63 @@ def test_what_else_the_import_writes_to_stderr_still_shows(tmp_path: Path) -> No
     )
     done = _run(code, env)
     assert done.returncode == 0 and done.stderr == "no pybullet here\n"
+
+
+def _hardest_first() -> list[int]:
+    import json
+
+    from adp.worlds.splits import SPLITS_FILE
+
+    return [int(i) for i in json.loads(SPLITS_FILE.read_text())["hardest_first"]]
+
+
+def test_every_shipped_config_trains_on_training_worlds_only() -> None:
+    from adp.config import load_config
+    from adp.worlds.splits import split_ids
+
+    train = set(split_ids("train"))
+    configs = sorted((REPO / "configs").glob("*.yaml"))
+    assert len(configs) >= 2
+    for path in configs:
+        run = load_config(path).run
+        if run.world_ids:
+            outside = sorted(set(run.world_ids) - train)
+            assert outside == [], f"{path.name}: run.world_ids {outside} are not training worlds"
+        else:
+            assert run.split == "train", f"{path.name}: trains on the {run.split} split"
+
+
+def test_debug_config_trains_on_the_least_challenging_training_worlds() -> None:
+    # What its comment says: the last four train ids of the split's difficulty order.
+    from adp.config import load_config
+    from adp.worlds.splits import split_ids
+
+    train = set(split_ids("train"))
+    easiest = [i for i in reversed(_hardest_first()) if i in train][:4]
+    ids = load_config(REPO / "configs" / "debug.yaml").run.world_ids
+    assert sorted(ids) == sorted(easiest)
+    assert sorted(_hardest_first().index(i) for i in ids) == [141, 142, 145, 146]
+
+
+def _dev_sh() -> str:
+    return (REPO / "scripts" / "dev.sh").read_text()
+
+
+def test_quick_start_evaluates_on_test_worlds_only() -> None:
+    from adp.worlds.splits import split_ids
+
+    found = re.search(r"^QUICKSTART_TEST_IDS=([\d,]+)$", _dev_sh(), re.MULTILINE)
+    assert found is not None
+    ids = [int(i) for i in found.group(1).split(",")]
+    assert len(ids) == len(set(ids)) >= 4 and set(ids) <= set(split_ids("test"))
+    # "the nearest in difficulty to the four training worlds": positions 139-148
+    positions = sorted(_hardest_first().index(i) for i in ids)
+    assert positions[0] >= 139 and positions[-1] <= 148
+    # every evaluation of the quick start takes its worlds from that list, with --split test
+    main = _dev_sh().split("cmd_main() {", 1)[1].split("\n}\n", 1)[0]
+    assert 'worlds=(--ids "$QUICKSTART_TEST_IDS")' in main
+    assert 'worlds=(--split test "${worlds[@]}")' in main
+    evals = [line for line in main.splitlines() if '/adp" eval' in line]
+    assert len(evals) == 3
+    assert all("--ids" not in line and "--worlds" not in line for line in evals)
+    assert main.count('"${common[@]}"') == 3 and 'common=("${worlds[@]}"' in main
