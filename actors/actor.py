@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from actors.exploration import noise_std
+from actors.exploration import explore, noise_std
 from adp.checkpoints import load_latest, read_latest
 from adp.config.schema import Config
 from adp.envs.nav_env import ADPNavEnv
@@ -34,6 +34,7 @@ from adp.rundir import RunDir
 from adp.runstate import Heartbeat, write_heartbeat
 from adp.sim.navigation import to_world_frame
 from adp.transport import EpisodeWriter
+from adp.watch import DirWatcher, checkpoint_watcher
 from adp.worlds.layout import default_world_dir
 from adp.worlds.splits import split_ids
 
@@ -66,6 +67,14 @@ def _split(cfg: Config, directory: Path) -> list[int]:
     if official is not None and directory.resolve() == official.resolve():
         return split_ids(cfg.run.split)
     return world_ids(directory)  # a generated or custom set: every world trains
+
+
+def episode_speed(speeds: Sequence[float], index: int, worlds: int) -> float:
+    """The maximum speed of an actor's episode ``index``: the speeds in turn, shifted by one
+    after each pass over the actor's ``worlds`` worlds, so that every world meets every speed
+    even when the counts share a factor (75 worlds and 3 speeds)."""
+    w = max(1, worlds)
+    return float(speeds[(index % w + index // w) % len(speeds)])
 
 
 def next_episode_index(rd: RunDir, actor_id: int) -> int:
@@ -107,6 +116,8 @@ class Actor:
         self.episode = next_episode_index(self.rd, self.actor_id)
         self.written = 0
         self.stopping = False
+        self._wake: DirWatcher | None = None
+        """Wakes wait_for_newer when latest.json is replaced (made on its first call)."""
 
     # --- policies -------------------------------------------------------------------------
     def initial_policy(self) -> Policy:
@@ -151,6 +162,8 @@ class Actor:
         finally:
             self._beat("stopped", policy_version=policy.version)
             self.env.close()
+            if self._wake is not None:
+                self._wake.close()
         return 0
 
     def _should_stop(self, limit: int) -> bool:
@@ -159,6 +172,9 @@ class Actor:
     def wait_for_newer(self, policy: Policy) -> Policy:
         a = self.cfg.actors
         interval = a.poll_interval
+        if self._wake is None:
+            self._wake = checkpoint_watcher(self.rd)
+        self._wake.drain()  # what was published before now, the first check below sees
         self._beat("waiting", policy_version=policy.version)
         last_beat = time.monotonic()
         while not self._should_stop(a.max_episodes):
@@ -166,8 +182,10 @@ class Actor:
                 newer = self.latest_policy()
                 if newer is not None and newer.version > policy.version:
                     return newer
-            time.sleep(interval)
-            interval = min(a.poll_max_interval, interval * a.poll_backoff)
+            # A new latest.json on this node wakes it at once; the backoff is the poll for
+            # publications inotify does not see (another node over NFS) or transport.notify off.
+            if not self._wake.wait(interval):
+                interval = min(a.poll_max_interval, interval * a.poll_backoff)
             if time.monotonic() - last_beat >= a.heartbeat_interval:
                 self._beat("waiting", policy_version=policy.version)
                 last_beat = time.monotonic()
@@ -180,6 +198,7 @@ class Actor:
         if cfg.actors.world_assignment == "random":
             world_id = int(self.rng.choice(self.worlds))
         seed = int(self.rng.integers(0, 2**31 - 1))
+        speed = episode_speed(cfg.actors.max_speeds, index, len(self.worlds))
         std = noise_std(cfg.actors, policy.updates)
         mode = env.mapping.mode
         names: tuple[str, ...] = ("dt", "checks") if mode == "fixed" else ("T", "N", "p", "alpha")
@@ -203,13 +222,10 @@ class Actor:
         self.episode = index + 1  # never reuse an index, even if this episode is discarded
         self._beat("running", policy_version=policy.version)
         try:
-            obs, info = env.reset(seed=seed, options={"world_id": world_id})
+            obs, info = env.reset(seed=seed, options={"world_id": world_id, "max_speed": speed})
             ret = 0.0
             while True:
-                a = policy.act(obs)
-                if std > 0:
-                    a = a + self.rng.normal(0.0, std, size=a.shape)
-                a = np.clip(a, -1.0, 1.0).astype(np.float32)
+                a = explore(policy.act(obs), std, self.rng)
                 t_obs = env.sim.sim_time
                 nxt, r, term, trunc, info = env.step(a)
                 ret += r
@@ -236,7 +252,11 @@ class Actor:
                 collision=o.collision,
                 timeout=timeout,
                 sim_end_time=env.sim.sim_time,
-                extra={"score": run_score(o.success, o.time, env.optimal_time), "time_s": o.time},
+                extra={
+                    "score": run_score(o.success, o.time, env.optimal_time),
+                    "time_s": o.time,
+                    "max_speed": speed,
+                },
             )
         except BaseException:
             writer.abort()

@@ -223,15 +223,24 @@ def record_score(checkpoint_dir: str | Path, version: int, score: float) -> None
 
     Single writer (the learner); read by retention to keep the best version.
     """
+    record_scores(checkpoint_dir, {version: score})
+
+
+def record_scores(checkpoint_dir: str | Path, scores: Mapping[int, float]) -> None:
+    """Record the scores of several versions in one write of ``scores.json`` (a learner
+    publishing often must not rewrite the file once per version it ever scored)."""
     folder = Path(checkpoint_dir)
-    checkpoint_name(version)  # validates the version
-    if not isinstance(score, int | float) or score != score:
-        raise ValueError(
-            f"record_score: score of version {version} must be a number, got {score!r}"
-        )
-    scores = read_scores(folder)
-    scores[version] = float(score)
-    atomic_write_json(folder / SCORES_NAME, {str(k): v for k, v in sorted(scores.items())})
+    for version, score in scores.items():
+        checkpoint_name(version)  # validates the version
+        if not isinstance(score, int | float) or score != score:
+            raise ValueError(
+                f"record_score: score of version {version} must be a number, got {score!r}"
+            )
+    if not scores:
+        return
+    merged = read_scores(folder)
+    merged.update({v: float(s) for v, s in scores.items()})
+    atomic_write_json(folder / SCORES_NAME, {str(k): v for k, v in sorted(merged.items())})
 
 
 def prune_checkpoints(

@@ -50,10 +50,11 @@ from bench_io import write_result
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "barn.yaml"
 OVERRIDES = ["learner.device=cpu", "learner.threads=1", "env.planner=mppi"]
-CONFIGS: dict[str, tuple[int, bool]] = {  # name -> (actors, transport.notify)
-    "poll": (1, False),
-    "notify": (1, True),
-    "notify-2": (2, True),
+CONFIGS: dict[str, tuple[int, bool, int]] = {  # name -> (actors, transport.notify, slack)
+    "poll": (1, False, 0),  # the code before: polling, a version only when fully caught up
+    "notify": (1, True, 0),
+    "notify-slack": (1, True, 128),  # the defaults now: waking and learner.publish_slack 128
+    "notify-slack-2": (2, True, 128),
 }
 STOP_GRACE_S = 90.0
 
@@ -182,13 +183,14 @@ def analyse(
 
 
 def one_run(scratch: Path, name: str, index: int, seconds: float) -> dict[str, Any]:
-    actors, notify = CONFIGS[name]
+    actors, notify, slack = CONFIGS[name]
     run_dir = scratch / f"{name}-{index}"
     log = scratch / f"{name}-{index}.log"
     cmd = [
         sys.executable, "-m", "adp.cli", "local", "--config", str(CONFIG),
         "--actors", str(actors), "--budget", f"{seconds:.0f}s", "--run-dir", str(run_dir),
         *OVERRIDES, f"transport.notify={'true' if notify else 'false'}",
+        f"learner.publish_slack={slack}",
     ]  # fmt: skip
     load_start = os.getloadavg()
     loads = []
@@ -298,7 +300,10 @@ def main() -> int:
         "benchmark": "local_throughput",
         "command": f"adp local --config {CONFIG.relative_to(REPO)} --actors N --budget "
         f"{args.seconds:.0f}s " + " ".join(OVERRIDES) + " transport.notify=...",
-        "configs": {n: {"actors": CONFIGS[n][0], "notify": CONFIGS[n][1]} for n in names},
+        "configs": {
+            n: {"actors": CONFIGS[n][0], "notify": CONFIGS[n][1], "publish_slack": CONFIGS[n][2]}
+            for n in names
+        },
         "seconds": args.seconds,
         "repeats": args.repeats,
         "median": median,

@@ -3,12 +3,25 @@
 The main loop, one screen (CleanRL style): every ``ingest_interval`` it ingests the complete
 transition files (n-step returns per episode into the torchrl replay buffer; corrupt files go
 to ``transitions/quarantine/``), runs TD3 updates while the updates-per-transition budget
-allows, publishes a checkpoint every ``checkpoint_every`` updates, and persists its state
-(``learner.state``).  When the budget runs out before ``checkpoint_every`` (few actors), it
-publishes what it has, since the actors are waiting for a newer version; during the warm-up
-it republishes the untrained actor for the same reason.  SIGTERM / SIGUSR1 / SIGUSR2 (SLURM
-preemption or time limit): save, publish, exit 0.  A restarted learner resumes from its state
-with no transition lost or counted twice.
+allows, and persists its state (``learner.state``).
+
+The update-to-data ratio ``updates_per_transition`` holds both ways.  The learner never runs
+ahead of the data (the budget), and it publishes a new policy version only once it owes at
+most ``publish_slack`` updates (0: fully caught up); since an actor runs at most
+``episodes_per_policy`` episodes per version, the actors wait while the learner is behind.
+So at any time the data exceeds the updates by at most one round of episodes plus the slack,
+however many actors there are.  The slack lets the actors' next round overlap the learner's
+last updates of the previous one.  During the warm-up the untrained actor is republished
+whenever new transitions arrived, for the same reason.
+Every ``checkpoint_every`` updates a published version is also copied to
+``checkpoints/archive/`` (never pruned: learning curves, evaluation of past policies).
+``max_updates`` ends the run: the learner writes the STOP file (the actors finish their
+episodes in flight and exit), takes in their last episodes, publishes and exits 0.
+
+SIGTERM / SIGUSR1 / SIGUSR2 (SLURM preemption or time limit): save, publish, exit 0.  A
+restarted learner resumes from its state with no transition lost or counted twice, and with
+every episode's metrics line written exactly once (lines already in the log are not
+written again when a crash makes an episode file be ingested a second time).
 """
 
 from __future__ import annotations
@@ -17,6 +30,7 @@ import math
 import os
 import shutil
 import signal
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,21 +43,27 @@ from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 
-from adp.checkpoints import latest_version, publish_policy, record_score
+from adp.checkpoints import latest_version, publish_policy, record_scores
 from adp.config import config_hash
 from adp.envs.actions import ActionMapping
+from adp.envs.observation import observation_size
 from adp.errors import TransportError
+from adp.fileio import atomic_write_bytes
 from adp.jobenv import STOP_SIGNALS
 from adp.policy import ActorSpec
 from adp.rundir import RunDir
 from adp.runstate import (
+    LEARNER_METRICS,
     CheckpointMetrics,
     EpisodeMetrics,
     UpdateMetrics,
     append_metric,
+    by_kind,
     read_heartbeats,
+    read_metrics,
 )
 from adp.transport import read_episode
+from adp.watch import episode_watcher
 from learner.faults import failpoint
 from learner.nstep import nstep_transitions
 from learner.replay import make_replay_buffer, nstep_tensordict
@@ -55,8 +75,10 @@ from learner.state import (
     restore_learner,
     save_model,
 )
-from learner.td3 import Learner, TD3Config
+from learner.td3 import Learner, TD3Config, resolve_device
 
+ARCHIVE_DIR = "archive"
+"""Subfolder of the checkpoints folder with a copy of a version every checkpoint_every updates."""
 DRAIN_S = 30.0
 """Seconds a learner stopped by the STOP file waits for the actors' last episodes."""
 
@@ -86,11 +108,16 @@ class LearnerService:
         cfg = self.cfg = self.rd.config
         lc = cfg.learner
         torch.set_num_threads(lc.threads)
+        device, why = resolve_device(lc.device)
+        self._log_line(f"device {device} ({why}); {lc.threads} CPU thread(s)")
         self.hash = config_hash(cfg)
         mapping = ActionMapping(cfg.env.action_mode, cfg.actions)
         k = mapping.dim
         self.spec = ActorSpec(
-            obs_dim=726 + k, action_dim=k, extractor=lc.feature_extractor, hidden=lc.feature_hidden
+            obs_dim=observation_size(k),
+            action_dim=k,
+            extractor=lc.feature_extractor,
+            hidden=lc.feature_hidden,
         )
         self.state_dir = self.rd.learner_state_dir
         self.state_dir.mkdir(parents=True, exist_ok=True)
@@ -105,8 +132,8 @@ class LearnerService:
         td3 = TD3Config(
             gamma=lc.gamma, batch_size=lc.batch_size, actor_lr=lc.actor_lr, critic_lr=lc.critic_lr,
             tau=lc.tau, policy_noise=lc.policy_noise, noise_clip=lc.noise_clip,
-            policy_delay=lc.policy_delay, critic_hidden=lc.critic_hidden, device=lc.device,
-            seed=cfg.run.seed,
+            policy_delay=lc.policy_delay, critic_hidden=lc.critic_hidden, device=device,
+            seed=cfg.run.seed, critic_warmup_updates=lc.critic_warmup_updates,
         )  # fmt: skip
         self.learner = Learner(self.spec, self.replay, td3, initial_action=mapping.initial_action())
         model = load_model(self.state_dir)
@@ -114,7 +141,13 @@ class LearnerService:
             restore_learner(self.learner, model["learner"])
         self.consumed = set(self.ingest.consumed)
         self.stopping = False
+        self.finished = False
         self.scores: dict[int, list[float]] = {}
+        self._scored: set[int] = set()
+        """Versions whose score list grew since the last publish."""
+        self.logged: set[tuple[int, int]] = set()
+        """(actor id, episode index) of every episode line in the metrics log."""
+        self._read_logged_episodes()
         self._rate_t = time.monotonic()
         self._rate_u = self.learner.num_updates
         self._rate_x = self.ingest.transitions
@@ -134,6 +167,12 @@ class LearnerService:
                 if ep.info.config_hash != self.hash:
                     raise TransportError(f"{path}: written for config {ep.info.config_hash[:12]}, "
                                          f"this run is {self.hash[:12]}")  # fmt: skip
+                sizes = (ep.info.obs_dim, ep.info.act_dim)
+                if sizes != (self.spec.obs_dim, self.spec.action_dim):
+                    raise TransportError(
+                        f"{path}: observation and action sizes {sizes}, this run's policy takes "
+                        f"{(self.spec.obs_dim, self.spec.action_dim)}"
+                    )
                 # The reader's arrays are read-only views of the file; the buffer gets copies.
                 obs, act, rew, nxt = (
                     np.array(ep[k]) for k in ("obs", "action", "reward", "next_obs")
@@ -167,10 +206,33 @@ class LearnerService:
         dest = self.rd.quarantine_path(path)
         os.replace(path, dest)
         self.ingest.quarantined += 1
+        self._log_line(f"quarantined {dest.name}: {reason}")
+
+    def _log_line(self, text: str) -> None:
+        """A line in the learner's log (``logs/learner.log``) and on stderr."""
+        line = f"{time.strftime('%Y-%m-%dT%H:%M:%S')} {text}"
+        self.rd.logs_dir.mkdir(parents=True, exist_ok=True)
         with open(self.rd.log_path("learner"), "a") as log:
-            log.write(f"{time.strftime('%Y-%m-%dT%H:%M:%S')} quarantined {dest.name}: {reason}\n")
+            log.write(line + "\n")
+        print(f"learner: {text}", file=sys.stderr, flush=True)
+
+    def _read_logged_episodes(self) -> None:
+        """The episodes the metrics log already has (and their scores per version): a crash
+        between a metrics line and the save of ``ingest.json`` makes the learner ingest that
+        episode file again, and its line must not be written twice."""
+        path = self.rd.metrics_path(LEARNER_METRICS)
+        if not path.exists():
+            return
+        records, _warnings = read_metrics(path)
+        for rec in by_kind(records, "episode"):
+            self.logged.add((rec.actor_id, rec.episode_index))
+            if rec.score is not None:
+                self.scores.setdefault(rec.policy_version, []).append(float(rec.score))
 
     def _episode_metric(self, info: Any) -> None:
+        key = (int(info.actor_id), int(info.episode_index))
+        if key in self.logged:
+            return
         extra = info.extra or {}
         score = extra.get("score")
         append_metric(
@@ -183,10 +245,13 @@ class LearnerService:
                 time_s=float(extra.get("time_s", info.sim_duration)),
                 episode_return=float(info.episode_return),
                 score=None if score is None else float(score),
+                extra={"max_speed": _float_or_none(extra.get("max_speed"))},
             ),
         )  # fmt: skip
+        self.logged.add(key)
         if score is not None:
             self.scores.setdefault(info.policy_version, []).append(float(score))
+            self._scored.add(info.policy_version)
 
     def _save_ingest(self) -> None:
         st = self.ingest
@@ -198,6 +263,8 @@ class LearnerService:
 
     # --- updates, checkpoints, state ------------------------------------------------------
     def update_budget(self) -> int:
+        """Updates the data ingested so far allows (``updates_per_transition`` per transition,
+        up to ``max_updates``) and not yet done."""
         lc = self.cfg.learner
         if len(self.replay) < lc.warmup_transitions:
             return 0
@@ -205,6 +272,11 @@ class LearnerService:
         if lc.max_updates:
             allowed = min(allowed, lc.max_updates)
         return max(0, allowed - self.learner.num_updates)
+
+    def achieved_ratio(self) -> float:
+        """Updates done per transition ingested so far (0 before any transition)."""
+        x = self.ingest.transitions
+        return self.learner.num_updates / x if x else 0.0
 
     def publish(self, *, warmup: bool = False) -> None:
         """Publish the actor as the next version.  Normally only after new updates; during the
@@ -223,6 +295,11 @@ class LearnerService:
             config_hash=self.hash, keep_last=self.cfg.learner.keep_checkpoints,
         )  # fmt: skip
         failpoint("publish:after-publish")
+        every = self.cfg.learner.checkpoint_every
+        if self.learner.num_updates // every > st.updates_at_publish // every:
+            archive = self.rd.checkpoints_dir / ARCHIVE_DIR
+            archive.mkdir(exist_ok=True)
+            atomic_write_bytes(archive / path.name, path.read_bytes())
         st.published_version, st.updates_at_publish = version, self.learner.num_updates
         st.transitions_at_publish = st.transitions
         self._save_ingest()
@@ -230,9 +307,10 @@ class LearnerService:
             t=time.time(), version=version, updates=self.learner.num_updates,
             transitions_seen=st.transitions, path=path.name,
         ))  # fmt: skip
-        for v, scores in list(self.scores.items()):
-            if v >= 1:
-                record_score(self.rd.checkpoints_dir, v, float(np.mean(scores)))
+        # Only the versions whose episodes came in since the last publish, in one write.
+        changed = {v: float(np.mean(self.scores[v])) for v in sorted(self._scored) if v >= 1}
+        record_scores(self.rd.checkpoints_dir, changed)
+        self._scored.clear()
 
     def save_state(self) -> None:
         save_model(self.state_dir, {"learner": learner_state(self.learner)})
@@ -246,6 +324,7 @@ class LearnerService:
             transitions_ingested=x, ingest_rate=(x - self._rate_x) / dt,
             replay_size=len(self.replay), critic_loss=metrics.get("critic_loss"),
             actor_loss=metrics.get("actor_loss"), q_mean=metrics.get("q_mean"),
+            extra={"updates_per_transition": self.achieved_ratio()},
         ))  # fmt: skip
         self._rate_t, self._rate_u, self._rate_x = now, u, x
 
@@ -258,19 +337,34 @@ class LearnerService:
         if early_signals:
             self.stopping = True
         last_ingest = -math.inf
+        wake = episode_watcher(self.rd)  # transport.notify: new episode files end the idle wait
+        idle = True
         try:
             while not self._should_stop():
-                if time.monotonic() - last_ingest >= lc.ingest_interval:
+                # Awake to new files, a busy learner takes them in once it caught up and
+                # published (the waiting actors go on while it updates on them).
+                if time.monotonic() - last_ingest >= lc.ingest_interval and (
+                    idle or not wake.active
+                ):
                     self.ingest_ready()
                     last_ingest = time.monotonic()
-                budget = min(self.update_budget(), lc.log_every)
+                owed = self.update_budget()
+                if 0 < owed <= lc.publish_slack and len(self.replay) >= lc.warmup_transitions:
+                    # Nearly caught up: the actors start their next episodes while the
+                    # learner finishes the last `owed` updates (a pipeline, not a relay).
+                    self.publish()
+                budget = min(owed, lc.log_every)
+                if owed > lc.publish_slack > 0:
+                    budget = min(budget, owed - lc.publish_slack)  # stop at the slack to publish
+                idle = budget == 0
                 if budget == 0:
                     if lc.max_updates and self.learner.num_updates >= lc.max_updates:
+                        self.finish()
                         break
-                    # Out of work while actors wait for a newer version: end the round.  With
-                    # many actors the budget rarely runs out and checkpoint_every governs.
+                    # Caught up with the data: a new version lets the waiting actors go on.
                     self.publish(warmup=len(self.replay) < lc.warmup_transitions)
-                    time.sleep(min(0.2, lc.ingest_interval))
+                    if wake.wait(min(0.2, lc.ingest_interval)):
+                        last_ingest = -math.inf  # an episode file landed: ingest it now
                     continue
                 metrics = self.learner.run(budget)
                 u = self.learner.num_updates
@@ -278,17 +372,27 @@ class LearnerService:
                 # budget after the warm-up is rarely a multiple), or when a round ends early.
                 if u // lc.log_every > (u - budget) // lc.log_every or budget < lc.log_every:
                     self.log(metrics)
-                if u - self.ingest.updates_at_publish >= lc.checkpoint_every:
-                    self.publish()
                 if u % lc.state_every < budget:
                     self.save_state()
         finally:
+            wake.close()
             if not self.stopping:  # the STOP file: take in what the stopping actors still write
                 self.drain()
             self.publish()
             self.save_state()
             self._save_ingest()
         return 0
+
+    def finish(self) -> None:
+        """``max_updates`` reached: the STOP file tells the actors (and ``adp local``) that
+        the run is over; ``run`` then drains their last episodes and publishes."""
+        self.finished = True
+        self._log_line(
+            f"max_updates = {self.cfg.learner.max_updates} reached after "
+            f"{self.ingest.transitions} transitions ({self.achieved_ratio():.3f} updates per "
+            "transition); stopping the run"
+        )
+        self.rd.stop_path.touch()
 
     def drain(self, timeout: float = DRAIN_S) -> None:
         """After STOP: ingest until every actor that has a heartbeat says ``stopped`` (each
@@ -313,6 +417,10 @@ class LearnerService:
 
         for s in STOP_SIGNALS:
             signal.signal(s, handler)
+
+
+def _float_or_none(v: Any) -> float | None:
+    return None if v is None else float(v)
 
 
 def main(run_dir: str, early_signals: Sequence[int] = ()) -> int:

@@ -83,10 +83,19 @@ def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
     total = write_episodes(rd, 8)
     bad = rd.episode_path(0, 99)
     bad.write_bytes(b"\x89MCAP0\r\n" + b"garbage" * 50)
+    # A whole file of another observation size (an older layout, say) is refused too, not fed
+    # to the replay buffer, whose first write fixed its width.
+    ep = synthetic_episode(np.random.default_rng(1), n=10, act_dim=3)
+    write_synthetic(
+        rd.episode_path(0, 98), ep, foxglove=False, actor_id=0, world_id=0, policy_version=0,
+        episode_index=98, config_hash=config_hash(rd.config),
+    )  # fmt: skip
     assert learner(rd) == 0
     check_exactly_once(rd, total, 8)
     assert (rd.quarantine_dir / "actor-000-ep-000099.mcap").exists()
-    assert "quarantined actor-000-ep-000099.mcap" in rd.log_path("learner").read_text()
+    log = rd.log_path("learner").read_text()
+    assert "quarantined actor-000-ep-000099.mcap" in log
+    assert "quarantined actor-000-ep-000098.mcap" in log and "sizes (730, 3)" in log
     v = latest_version(rd.checkpoints_dir)
     assert v is not None
     actor, meta = load_policy(rd.checkpoint_path(v))
@@ -97,11 +106,15 @@ def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
 
 
 @pytest.mark.slow
-def test_learner_publishes_a_version_only_once_caught_up(tmp_path) -> None:
+@pytest.mark.parametrize("slack", [0, 30])
+def test_learner_publishes_a_version_only_once_caught_up(tmp_path, slack: int) -> None:
     """updates_per_transition holds both ways: no update ahead of the data, and no new
-    version (which lets the actors go on) while the learner is behind, so that many actors
-    cannot outrun one learner.  Before, it published every checkpoint_every (40) updates."""
-    rd = make_run(tmp_path, [*SMALL, "learner.updates_per_transition=0.5"])
+    version (which lets the actors go on) while the learner owes more than publish_slack
+    updates, so that many actors cannot outrun one learner.  Before, it published every
+    checkpoint_every (40) updates."""
+    rd = make_run(
+        tmp_path, [*SMALL, "learner.updates_per_transition=0.5", f"learner.publish_slack={slack}"]
+    )
     write_episodes(rd, 8)  # 200 transitions: 100 updates
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     env.pop("ADP_FAILPOINT", None)
@@ -127,8 +140,11 @@ def test_learner_publishes_a_version_only_once_caught_up(tmp_path) -> None:
         proc.wait()
     records, _ = read_metrics(rd.metrics_path("learner"))
     checkpoints = [r for r in records if type(r).KIND == "checkpoint"]
-    assert checkpoints[0].updates == 100 and checkpoints[-1].updates == 150
-    assert all(c.updates == c.transitions_seen // 2 for c in checkpoints), checkpoints
+    assert checkpoints[-1].updates == 150
+    owed = [c.transitions_seen // 2 - c.updates for c in checkpoints]
+    assert all(0 <= o <= slack for o in owed), checkpoints
+    if slack:
+        assert max(owed) == slack, "published at the slack, before catching up"
     ratios = [r.extra["updates_per_transition"] for r in records if type(r).KIND == "update"]
     assert ratios and max(ratios) <= 0.5 and ratios[-1] == 0.5
 

@@ -346,6 +346,12 @@ class LearnerConfig:
         "learner has caught up.",
         gt=0.0,
     )
+    publish_slack: int = opt(
+        128,
+        "A new version is published once the learner owes at most this many updates (0: only "
+        "when fully caught up), so that the actors' next episodes overlap its last updates.",
+        ge=0,
+    )
     checkpoint_every: int = opt(1024, "Publish a policy checkpoint every this many updates.", ge=1)
     keep_checkpoints: int = opt(
         5,
