@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adp.checkpoints import latest_version, load_policy, read_latest
+from adp.checkpoints import latest_version, load_policy, read_latest, read_scores
 from adp.config import config_hash, load_config
 from adp.rundir import RunDir
 from adp.runstate import read_metrics
@@ -256,3 +256,37 @@ def test_learner_killed_mid_second_ingest_rewrites_rows_past_the_saved_cursor(tm
     want = np.concatenate(rows)
     key = lambda a: sorted(map(bytes, np.ascontiguousarray(a)))  # noqa: E731
     assert key(stored.numpy()) == key(want)
+
+
+def test_publish_records_only_the_versions_scored_since_the_last_one(tmp_path, monkeypatch) -> None:
+    """Every publish used to rewrite scores.json once for every version ever scored: 0.9 s per
+    publish after 400 versions, a slowdown that grew through a run."""
+    import learner.service as service
+
+    rd = make_run(tmp_path, [*SMALL, "learner.warmup_transitions=32"])
+    calls: list[dict[int, float]] = []
+    real = service.record_scores
+
+    def spy(folder, scores):
+        calls.append(dict(scores))
+        real(folder, scores)
+
+    monkeypatch.setattr(service, "record_scores", spy)
+    svc = service.LearnerService(rd.path)
+    h = config_hash(rd.config)
+    rng = np.random.default_rng(0)
+    for version in (1, 2, 3):
+        for i in range(2):
+            index = 2 * version + i
+            write_synthetic(
+                rd.episode_path(0, index), synthetic_episode(rng, n=20), foxglove=False,
+                actor_id=0, world_id=0, policy_version=version, episode_index=index,
+                config_hash=h, extra={"score": 0.1 * version},
+            )  # fmt: skip
+        svc.ingest_ready()
+        svc.learner.run(svc.update_budget())
+        svc.publish()
+    svc.learner.run(1)
+    svc.publish()  # no new episodes since the last publish: nothing to write
+    assert calls == [{1: 0.1}, {2: 0.2}, {3: pytest.approx(0.3)}, {}], calls
+    assert read_scores(rd.checkpoints_dir) == {1: 0.1, 2: 0.2, 3: pytest.approx(0.3)}

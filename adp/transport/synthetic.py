@@ -107,8 +107,10 @@ def write_synthetic(
     episode_index: int = 11,
     seed: int = 1234,
     config_hash: str = "cfg-0123abcd",
+    extra: dict[str, float] | None = None,
 ) -> EpisodeInfo:
-    """Write ``ep`` through EpisodeWriter, as an actor would; return the summary."""
+    """Write ``ep`` through EpisodeWriter, as an actor would (``extra``: more summary values,
+    such as the actor's ``score``); return the summary."""
     w = EpisodeWriter(
         path,
         obs_dim=ep.obs.shape[1],
@@ -144,5 +146,5 @@ def write_synthetic(
             success=bool(ep.terminated[-1]),
             collision=False,
             timeout=bool(ep.truncated[-1]),
-            extra={"method": "synthetic"},
+            extra={"method": "synthetic", **(extra or {})},
         )
