@@ -5,15 +5,19 @@ env.planner=mppi transport.notify=...`` for a fixed wall budget each, into a scr
 directory, for these configurations side by side (interleaved when repeated, so that a drift of
 the machine's load touches all of them alike):
 
-    poll      1 actor, transport.notify=false (the polling of before: the learner scans every
-              learner.ingest_interval, the actor polls with backoff)
-    notify    1 actor, transport.notify=true (inotify wakes both)
-    notify-2  2 actors, transport.notify=true
+    poll            1 actor, transport.notify=false, learner.publish_slack=0: the code of
+                    before (the learner scans every learner.ingest_interval, the actor polls
+                    with backoff, a version only once the learner has fully caught up)
+    notify          1 actor, transport.notify=true (inotify wakes both), publish_slack=0:
+                    the defaults now
+    notify-slack    1 actor, waking, publish_slack=128 (the actor's next episodes may
+                    overlap the learner's last updates)
+    notify-slack-2  the same with 2 actors
 
 From the learner's metrics file (``metrics/learner.jsonl``) it takes the steady part of each run:
 from the first checkpoint with updates in it (the warm-up, when the learner collects
 ``warmup_transitions`` and then catches up with them, is over) to the last checkpoint before
-the budget ran out.  At every checkpoint the learner has caught up (it publishes only then), so
+the budget ran out.  At every checkpoint the learner owes at most publish_slack updates, so
 the differences between these two checkpoints give transitions/s, updates/s and the achieved
 updates per transition.
 
@@ -27,7 +31,7 @@ learner's update rate alone is the catch-up burst after the warm-up (the actors 
 fraction the steady updates/s over that.  The 1-minute load average is sampled during each run.
 Medians over repeats go to ``results/bench/local_throughput.json``.
 
-    python benchmarks/local_throughput.py [--seconds 210] [--repeats 1] [--configs poll,notify,notify-2]
+    python benchmarks/local_throughput.py [--seconds 210] [--repeats 1] [--configs poll,notify,notify-slack,notify-slack-2]
 """
 
 from __future__ import annotations
@@ -53,7 +57,7 @@ OVERRIDES = ["learner.device=cpu", "learner.threads=1", "env.planner=mppi"]
 CONFIGS: dict[str, tuple[int, bool, int]] = {  # name -> (actors, transport.notify, slack)
     "poll": (1, False, 0),  # the code before: polling, a version only when fully caught up
     "notify": (1, True, 0),
-    "notify-slack": (1, True, 128),  # the defaults now: waking and learner.publish_slack 128
+    "notify-slack": (1, True, 128),  # waking and learner.publish_slack 128
     "notify-slack-2": (2, True, 128),
 }
 STOP_GRACE_S = 90.0

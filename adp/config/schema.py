@@ -319,7 +319,8 @@ class LearnerConfig:
     """The TD3 learner (REFERENCE "RL setup")."""
 
     device: Literal["auto", "cpu", "cuda"] = opt(
-        "auto", "Torch device of the learner: auto (CUDA where there is one, else the CPU), cpu or cuda."
+        "auto",
+        "Torch device of the learner: auto (CUDA where there is one, else the CPU), cpu or cuda.",
     )
     threads: int = opt(1, "Torch CPU threads of the learner.", ge=1)
     batch_size: int = opt(128, "Transitions per gradient update.", ge=1)
@@ -347,9 +348,10 @@ class LearnerConfig:
         gt=0.0,
     )
     publish_slack: int = opt(
-        128,
+        0,
         "A new version is published once the learner owes at most this many updates (0: only "
-        "when fully caught up), so that the actors' next episodes overlap its last updates.",
+        "when fully caught up), so that the actors' next episodes may overlap its last updates "
+        "(no gain measured with one actor on two cores: benchmarks/local_throughput.py).",
         ge=0,
     )
     checkpoint_every: int = opt(1024, "Publish a policy checkpoint every this many updates.", ge=1)
@@ -371,7 +373,9 @@ class LearnerConfig:
         "Actor's feature extractor over the scan: pool_mlp (min-pooled sectors + MLP) or conv1d.",
     )
     feature_hidden: tuple[int, ...] = opt(
-        (256, 256), "Hidden layer widths of the actor's feature extractor (then one tanh layer).", ge=1
+        (256, 256),
+        "Hidden layer widths of the actor's feature extractor (then one tanh layer).",
+        ge=1,
     )
     critic_hidden: tuple[int, ...] = opt(
         (512, 256), "Hidden layer widths of each critic head (then one output unit).", ge=1

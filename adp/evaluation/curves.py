@@ -396,7 +396,7 @@ def draw(data: dict[str, Any], title: str | None = None) -> bytes:
             ax.plot(xs, [p["score"] for p in pts], marker=m, color="#9467bd", linestyle="--",
                     label=f"{prefix}score")  # fmt: skip
         ax.set_ylim(-0.03, 1.03)
-        ax.set_ylabel("held-back mean")
+        ax.set_ylabel("checkpoint mean")
         ax.grid(True, alpha=0.3)
         speeds = ", ".join(f"{s:g}" for s in heldout["max_speeds"])
         per = {p["runs"] for s in heldout["series"] for p in s["points"]}
@@ -407,8 +407,8 @@ def draw(data: dict[str, Any], title: str | None = None) -> bytes:
         )
         methods = ", ".join(s["method"] for s in heldout["series"])
         ax.set_title(
-            f"archived checkpoints on {_count(len(heldout['worlds']), 'held-back world')} "
-            f"({methods}; {speeds} m/s; {runs}): mean per checkpoint",
+            f"archived checkpoints, no exploration noise, on a fixed set of "
+            f"{_count(len(heldout['worlds']), 'world')} ({methods}; {speeds} m/s; {runs})",
             fontsize=9,
             loc="left",
         )

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Issue 13's comparison of a trained policy with its DDP counterpart on the official test split:
+#
+#   bash benchmarks/policies.sh NAME METHOD COUNTERPART [RUNS] [WORKERS] [SPEEDS]
+#   bash benchmarks/policies.sh mppi-adp MPPI-ADP MPPI-DDP 2 2 1.5,2.0
+#
+# evaluates results/policies/NAME.pt (with the action ranges and decision timing of its config,
+# results/policies/NAME.yaml) as METHOD on the 225 test worlds, RUNS runs per world (seeds
+# 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
+# world by world with COUNTERPART's runs in results/eval/baselines.jsonl.gz (the same seeds)
+# with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+NAME=$1 METHOD=$2 COUNTER=$3
+RUNS=${4:-2}
+WORKERS=${5:-2}
+SPEEDS=${6:-1.5,2.0}
+ADP=${ADP:-.venv/bin/adp}
+POLICY=results/policies/$NAME.pt
+CONFIG=results/policies/$NAME.yaml
+WORK=results/eval/$NAME.jsonl
+OUT=$WORK.gz
+BASE=results/eval/baselines.jsonl.gz
+if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then
+    gzip -dc "$OUT" >"$WORK.tmp" && mv "$WORK.tmp" "$WORK"
+fi
+for r in $(seq 1 "$RUNS"); do
+    "$ADP" eval --method "$METHOD" --policy "$POLICY" --config "$CONFIG" --split test \
+        --max-speed "$SPEEDS" --runs "$r" --workers "$WORKERS" --out "$WORK"
+done
+gzip -9 -n -c "$WORK" >"$OUT.tmp" && mv "$OUT.tmp" "$OUT"
+for fmt in md json; do
+    "$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
+        --out "results/eval/${NAME}_vs_${COUNTER}.$fmt"
+done
+cat "results/eval/${NAME}_vs_${COUNTER}.md"
