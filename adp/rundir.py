@@ -208,6 +208,12 @@ class RunDir:
         return self.path / "checkpoints"
 
     @property
+    def archive_dir(self) -> Path:
+        """A copy of a published version every ``learner.checkpoint_every`` updates (never
+        pruned: learning curves, evaluation of past policies)."""
+        return self.checkpoints_dir / "archive"
+
+    @property
     def latest_pointer_path(self) -> Path:
         return self.checkpoints_dir / "latest.json"
 

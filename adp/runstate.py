@@ -612,9 +612,17 @@ class MetricsFollower:
 
 
 def read_metrics(path: str | os.PathLike[str]) -> tuple[list[MetricRecord], list[str]]:
-    """Every valid record of a metrics file and the warnings about the others (one pass)."""
-    result = MetricsFollower(path).poll()
-    return result.records, result.warnings
+    """Every valid record of a metrics file and the warnings about the others (one pass;
+    a follower's poll reads at most its byte limit, so it polls until nothing is left)."""
+    follower = MetricsFollower(path)
+    records: list[MetricRecord] = []
+    warnings: list[str] = []
+    while True:
+        result = follower.poll()
+        records += result.records
+        warnings += result.warnings
+        if not result.records and not result.warnings:
+            return records, warnings
 
 
 def by_kind(records: Iterable[MetricRecord], kind: str) -> list[Any]:

@@ -43,7 +43,7 @@ from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 
-from adp.checkpoints import latest_version, publish_policy, record_scores
+from adp.checkpoints import latest_version, publish_policy, read_scores, record_scores
 from adp.config import config_hash
 from adp.envs.actions import ActionMapping
 from adp.envs.observation import observation_size
@@ -77,8 +77,6 @@ from learner.state import (
 )
 from learner.td3 import Learner, TD3Config, resolve_device
 
-ARCHIVE_DIR = "archive"
-"""Subfolder of the checkpoints folder with a copy of a version every checkpoint_every updates."""
 DRAIN_S = 30.0
 """Seconds a learner stopped by the STOP file waits for the actors' last episodes."""
 
@@ -228,6 +226,12 @@ class LearnerService:
             self.logged.add((rec.actor_id, rec.episode_index))
             if rec.score is not None:
                 self.scores.setdefault(rec.policy_version, []).append(float(rec.score))
+        # Versions whose logged episodes a crash kept from scores.json: the next publish
+        # records them.
+        recorded = read_scores(self.rd.checkpoints_dir)
+        self._scored.update(
+            v for v, sc in self.scores.items() if recorded.get(v) != float(np.mean(sc))
+        )
 
     def _episode_metric(self, info: Any) -> None:
         key = (int(info.actor_id), int(info.episode_index))
@@ -278,15 +282,20 @@ class LearnerService:
         x = self.ingest.transitions
         return self.learner.num_updates / x if x else 0.0
 
-    def publish(self, *, warmup: bool = False) -> None:
-        """Publish the actor as the next version.  Normally only after new updates; during the
+    def publish(self, *, warmup: bool = False, final: bool = False) -> None:
+        """Publish the actor as the next version.  Normally only after new updates on new data:
+        a version published without new transitions since the last one would let an actor
+        that finished its episodes go on before the learner has trained on them.  During the
         warm-up (``warmup=True``) the untrained actor is republished once new transitions
-        arrived, so that actors waiting for a newer version keep collecting."""
+        arrived, so that actors waiting for a newer version keep collecting; ``final`` (the
+        learner stops) publishes whatever updates the last version lacks."""
         st = self.ingest
         if warmup:
             if st.transitions <= st.transitions_at_publish:
                 return
         elif self.learner.num_updates <= st.updates_at_publish:
+            return
+        elif not final and st.transitions <= st.transitions_at_publish:
             return
         version = st.published_version + 1
         path = publish_policy(
@@ -297,7 +306,7 @@ class LearnerService:
         failpoint("publish:after-publish")
         every = self.cfg.learner.checkpoint_every
         if self.learner.num_updates // every > st.updates_at_publish // every:
-            archive = self.rd.checkpoints_dir / ARCHIVE_DIR
+            archive = self.rd.archive_dir
             archive.mkdir(exist_ok=True)
             atomic_write_bytes(archive / path.name, path.read_bytes())
         st.published_version, st.updates_at_publish = version, self.learner.num_updates
@@ -378,7 +387,7 @@ class LearnerService:
             wake.close()
             if not self.stopping:  # the STOP file: take in what the stopping actors still write
                 self.drain()
-            self.publish()
+            self.publish(final=True)
             self.save_state()
             self._save_ingest()
         return 0

@@ -233,7 +233,7 @@ def make_loss(spec: ActorSpec, config: TD3Config, *, initial_action: Any = None)
     matters nor changes."""
     device = torch.device(config.device)
     with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(config.seed + 1)
+        torch.default_generator.manual_seed(config.seed + 1)  # the CPU one, which fork_rng restores
         actor = make_actor(spec, seed=config.seed)
         if initial_action is not None:
             set_initial_action(actor_of(actor), initial_action)

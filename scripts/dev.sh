@@ -105,7 +105,7 @@ cmd_main() {
     if [ -f "$COMMITTED_POLICY" ]; then
         log "evaluating MPPI-ADP with the committed policy ($COMMITTED_POLICY)"
         "$VENV/bin/adp" eval --method MPPI-ADP --policy "$COMMITTED_POLICY" \
-            --label "MPPI-ADP (committed)" "${common[@]}"
+            --config "${COMMITTED_POLICY%.pt}.yaml" --label "MPPI-ADP (committed)" "${common[@]}"
     else
         log "skipping MPPI-ADP with the committed policy: $COMMITTED_POLICY does not exist yet"
     fi

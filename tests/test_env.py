@@ -226,7 +226,11 @@ def test_reset_sets_the_episode_speed_which_the_observation_shows(generated_worl
         for _ in range(8):
             obs, *_ = env.step(env.mapping.initial_action())
         assert obs[720 + k] * 2.0 <= 1.0 + 1e-6, "the robot keeps to the episode's speed"
-        with pytest.raises(ValueError, match="max_speed.*2.5"):
+        with pytest.raises(ValueError, match="reset option max_speed.*2.5"):
             env.reset(seed=0, options={"max_speed": 2.5})
+        obs, _ = env.reset(seed=0, options={"world_id": 0})  # no option: the env's own speed
+        assert obs[720 + k + 2] == pytest.approx(env.cfg.max_speed / 2.0)
     finally:
         env.close()
+    with pytest.raises(ValueError, match="max_speed must be in .*3.0"):
+        make(generated_worlds, max_speed=3.0)

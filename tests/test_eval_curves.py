@@ -200,7 +200,7 @@ def test_clean_errors(tmp_path, capsys) -> None:
     rc, err = _curves(capsys, str(rd.path), "--out", png, "--eval-archive", "--heldout", "h.jsonl")
     assert rc == 2 and "--eval-archive needs" in err
     rc, err = _curves(capsys, str(rd.path), "--out", png, "--eval-archive", "--heldout",
-                      str(tmp_path / "h.jsonl"), "--method", "MPPI-ADP", "--ids", "0")  # fmt: skip
+                      str(tmp_path / "h.jsonl"), "--method", "DWA-ADP", "--ids", "0")  # fmt: skip
     assert rc == 2 and "no archived checkpoints" in err
     rc, err = _curves(capsys, str(rd.path), "--out", png, "--eval-archive", "--heldout",
                       str(tmp_path / "h.jsonl"), "--method", "MPPI", "--ids", "0")  # fmt: skip

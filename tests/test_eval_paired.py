@@ -287,3 +287,11 @@ def test_cli_labels_gz_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert rc == 2 and "A and B have no world in common at 1.0 m/s" in err
     with pytest.raises(SystemExit):
         _main(capsys, str(f), "--method", "A", "--baseline", "B", "--confidence", "95")
+
+
+def test_a_row_against_itself_is_an_error() -> None:
+    from adp.evaluation.paired import compare
+    from adp.evaluation.records import ResultsError
+
+    with pytest.raises(ResultsError, match="same row 'X'"):
+        compare([], "X", "X")

@@ -130,9 +130,10 @@ def test_learner_publishes_a_version_only_once_caught_up(tmp_path, slack: int) -
                 time.sleep(0.2)
             raise AssertionError(f"no version with {n} updates: {read_latest(rd.checkpoints_dir)}")
 
-        wait_for_updates(100)
+        wait_for_updates(100 - slack)  # with a slack, published that many updates early
         write_episodes(rd, 4, start=8)  # 100 more: 150 updates in all
-        wait_for_updates(150)
+        wait_for_updates(150 - slack)
+        time.sleep(1.0)  # the last updates; the version at the stop has them
         rd.stop_path.touch()
         assert proc.wait(timeout=60) == 0
     finally:
@@ -145,6 +146,10 @@ def test_learner_publishes_a_version_only_once_caught_up(tmp_path, slack: int) -
     assert all(0 <= o <= slack for o in owed), checkpoints
     if slack:
         assert max(owed) == slack, "published at the slack, before catching up"
+    # One version per batch of new data (and the last one at the stop): a version without new
+    # transitions would let an actor go on before the learner trained on its episodes.
+    seen = [c.transitions_seen for c in checkpoints[:-1]]
+    assert seen == sorted(set(seen)), checkpoints
     ratios = [r.extra["updates_per_transition"] for r in records if type(r).KIND == "update"]
     assert ratios and max(ratios) <= 0.5 and ratios[-1] == 0.5
 
@@ -287,6 +292,6 @@ def test_publish_records_only_the_versions_scored_since_the_last_one(tmp_path, m
         svc.learner.run(svc.update_budget())
         svc.publish()
     svc.learner.run(1)
-    svc.publish()  # no new episodes since the last publish: nothing to write
+    svc.publish(final=True)  # no new episodes since the last publish: nothing to write
     assert calls == [{1: 0.1}, {2: 0.2}, {3: pytest.approx(0.3)}, {}], calls
     assert read_scores(rd.checkpoints_dir) == {1: 0.1, 2: 0.2, 3: pytest.approx(0.3)}

@@ -96,7 +96,8 @@ class EnvConfig:
     )
     max_speed: float = opt(
         2.0,
-        "Maximum linear speed of the robot and planner (m/s); the Jackal's limit is 2.0.",
+        "Maximum linear speed of the robot and planner (m/s); the Jackal's limit is 2.0. Actors "
+        "train at actors.max_speeds instead, one per episode.",
         gt=0.0,
         le=2.0,
     )
@@ -319,8 +320,9 @@ class LearnerConfig:
     """The TD3 learner (REFERENCE "RL setup")."""
 
     device: Literal["auto", "cpu", "cuda"] = opt(
-        "auto",
-        "Torch device of the learner: auto (CUDA where there is one, else the CPU), cpu or cuda.",
+        "cpu",
+        "Torch device of the learner: cpu, cuda, or auto (CUDA where there is one, else the "
+        "CPU; on SLURM, cuda and auto request slurm.learner_gres).",
     )
     threads: int = opt(1, "Torch CPU threads of the learner.", ge=1)
     batch_size: int = opt(128, "Transitions per gradient update.", ge=1)
@@ -354,7 +356,12 @@ class LearnerConfig:
         "(no gain measured with one actor on two cores: benchmarks/local_throughput.py).",
         ge=0,
     )
-    checkpoint_every: int = opt(1024, "Publish a policy checkpoint every this many updates.", ge=1)
+    checkpoint_every: int = opt(
+        1024,
+        "Archive a copy of the published version every this many updates (checkpoints/archive/, "
+        "never pruned); versions themselves are published whenever the learner catches up.",
+        ge=1,
+    )
     keep_checkpoints: int = opt(
         5,
         "Checkpoints kept on disk; older ones are deleted (latest.json always points to a kept one).",
@@ -380,10 +387,23 @@ class LearnerConfig:
     critic_hidden: tuple[int, ...] = opt(
         (512, 256), "Hidden layer widths of each critic head (then one output unit).", ge=1
     )
-    ingest_interval: float = opt(1.0, "Seconds between scans of the transitions folder.", gt=0.0)
+    ingest_interval: float = opt(
+        1.0,
+        "Seconds between scans of the transitions folder (with transport.notify an idle learner "
+        "also wakes on a new file).",
+        gt=0.0,
+    )
     log_every: int = opt(100, "Write a metrics line every this many updates.", ge=1)
 
     def check(self) -> Problems:
+        if self.max_updates and self.critic_warmup_updates >= self.max_updates:
+            yield (
+                "critic_warmup_updates",
+                (
+                    f"= {self.critic_warmup_updates!r} is not below max_updates = "
+                    f"{self.max_updates!r}: the actor would never be trained"
+                ),
+            )
         if self.warmup_transitions < self.batch_size:
             yield (
                 "warmup_transitions",

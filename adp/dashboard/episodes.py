@@ -28,7 +28,7 @@ from adp.worlds import geometry
 
 LIST_CACHE_S = 5.0
 MAX_PLANS = 400
-"""Plans sent per episode at most (ADPNav episodes have at most 200 decisions)."""
+"""Plans sent per episode at most (a BARN episode of 100 s has 400 decisions of 0.25 s)."""
 
 
 class EpisodeCatalog:

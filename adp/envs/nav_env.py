@@ -93,7 +93,8 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         if cfg.planner not in PLANNERS:
             raise ValueError(f"planner must be one of {', '.join(PLANNERS)}, got {cfg.planner!r}")
         if max_speed is not None:
-            cfg = replace(cfg, max_speed=float(max_speed))
+            cfg = replace(cfg, max_speed=_checked_speed(max_speed, "max_speed"))
+        _checked_speed(cfg.max_speed, "config env.max_speed")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.cfg = cfg
@@ -143,16 +144,13 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.world is None or self.world.id != wid or self.world.directory != wdir:
             self.world = load_world(wdir, int(wid))
             self.optimal_time = world_optimal_time(self.world)
-        speed = opts.get("max_speed")
-        if speed is not None:
-            speed = float(speed)
-            if not (math.isfinite(speed) and 0.0 < speed <= V_SCALE):
-                raise ValueError(
-                    f"reset option max_speed must be in (0, {V_SCALE}] m/s, got {opts['max_speed']!r}"
-                )
-            if speed != self.nav.max_speed:
-                self.nav = replace(self.nav, max_speed=speed)
-                self.episode.configure(self.nav)
+        # The episode's speed: the option, else the environment's own (not the last episode's).
+        speed = self.cfg.max_speed
+        if opts.get("max_speed") is not None:
+            speed = _checked_speed(opts["max_speed"], "reset option max_speed")
+        if speed != self.nav.max_speed:
+            self.nav = replace(self.nav, max_speed=speed)
+            self.episode.configure(self.nav)
         run_seed = int(self.np_random.integers(0, 2**31 - 1))
         self.episode.reset(self.world.grid, run_seed)
         self.prev_action = self.mapping.initial_action().astype(np.float32)
@@ -268,6 +266,17 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
             "planner_us": planner_us,
             "decisions": self.decisions,
         }
+
+
+def _checked_speed(value: Any, where: str) -> float:
+    """A maximum speed in (0, 2] m/s (the Jackal's limit; the observation divides by it)."""
+    try:
+        speed = float(value)
+    except (TypeError, ValueError):
+        speed = math.nan
+    if not (math.isfinite(speed) and 0.0 < speed <= V_SCALE):
+        raise ValueError(f"{where} must be in (0, {V_SCALE}] m/s, got {value!r}")
+    return speed
 
 
 def world_ids_of(directory: Path) -> list[int]:

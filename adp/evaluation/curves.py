@@ -44,8 +44,6 @@ from adp.errors import AdpError
 
 FORMAT = "adp-curves"
 FORMAT_VERSION = 1
-ARCHIVE_DIR = "archive"
-"""Subfolder of a run's checkpoints folder with the archived versions (learner/service.py)."""
 DEFAULT_WINDOW = 100
 DEFAULT_POINTS = 500
 MAX_WARNINGS_KEPT = 50
@@ -460,7 +458,7 @@ def archive_dir(run_dir: str | Path) -> Path:
     """``<run>/checkpoints/archive``."""
     from adp.rundir import RunDir
 
-    return RunDir(run_dir).checkpoints_dir / ARCHIVE_DIR
+    return RunDir(run_dir).archive_dir
 
 
 def evaluate_archive(
@@ -504,6 +502,11 @@ def evaluate_archive(
         raise CurvesError(f"--runs and --workers must be >= 1, got {runs} and {workers}")
     rd = RunDir.open(run_dir)
     cfg = rd.config
+    if (m.planner, m.action_mode) != (cfg.env.planner, cfg.env.action_mode):
+        raise CurvesError(
+            f"--method {m.name} runs planner {m.planner!r} in {m.action_mode!r} mode, but the "
+            f"run {rd.path} trained planner {cfg.env.planner!r} in {cfg.env.action_mode!r} mode"
+        )
     folder = archive_dir(run_dir)
     versions = list_versions(folder)
     if not versions:

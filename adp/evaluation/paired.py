@@ -145,6 +145,10 @@ def compare(
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     if not (0.0 < confidence < 1.0):
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
+    if method == baseline:
+        raise ResultsError(
+            f"--method and --baseline are the same row {method!r}: nothing to compare"
+        )
     records = drop_duplicates(records)
     present = sorted({row_name(r) for r in records})
     unknown = [n for n in dict.fromkeys((method, baseline)) if n not in present]
