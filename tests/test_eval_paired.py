@@ -295,3 +295,31 @@ def test_a_row_against_itself_is_an_error() -> None:
 
     with pytest.raises(ResultsError, match="same row 'X'"):
         compare([], "X", "X")
+
+
+def test_cli_split_keeps_only_that_splits_worlds(tmp_path: Path, capsys) -> None:
+    from adp.worlds.splits import split_ids
+
+    hard, test = split_ids("hard50"), split_ids("test")
+    other = next(w for w in test if w not in hard)
+    recs = _worlds("A", {hard[0]: [10.0], other: [10.0]}, speed=1.5)
+    recs += _worlds("B", {hard[0]: [12.0], other: [10.0]}, speed=1.5)
+    path = tmp_path / "runs.jsonl"
+    path.write_text("".join(r.to_json() + "\n" for r in recs), encoding="utf-8")
+    rc, out, _ = _main(capsys, str(path), "--method", "A", "--baseline", "B", "--format", "json")
+    assert rc == 0 and json.loads(out)["speeds"][0]["n_worlds"] == 2
+    rc, out, _ = _main(
+        capsys,
+        str(path),
+        "--method",
+        "A",
+        "--baseline",
+        "B",
+        "--split",
+        "hard50",
+        "--format",
+        "json",
+    )
+    assert rc == 0 and json.loads(out)["speeds"][0]["n_worlds"] == 1
+    rc, _, err = _main(capsys, str(path), "--method", "A", "--baseline", "B", "--split", "train")
+    assert rc == 2 and "no runs on worlds of the train split" in err

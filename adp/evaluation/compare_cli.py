@@ -73,6 +73,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="max speeds (m/s) to compare, e.g. 1.5,2.0 (default: every speed both rows have)",
     )
     p.add_argument(
+        "--split",
+        choices=("train", "test", "hard50"),
+        default=None,
+        help="only the official worlds of this split (hard50: the paper's Table II worlds)",
+    )
+    p.add_argument(
         "--format",
         choices=("md", "json", "csv"),
         default=None,
@@ -118,6 +124,13 @@ def _compare(args: argparse.Namespace, fmt: str) -> str:
         if not got:
             raise ResultsError(f"{f}: empty results file (no records)")
         records.extend(got)
+    if args.split is not None:
+        from adp.worlds.splits import split_ids
+
+        keep = set(split_ids(args.split))
+        records = [r for r in records if r.world_id in keep]
+        if not records:
+            raise ResultsError(f"no runs on worlds of the {args.split} split in {args.files}")
     comparison = compare(
         records,
         args.method,
