@@ -33,6 +33,7 @@ SMALL = [
     "learner.ingest_interval=0.2",
     "learner.critic_hidden=[64, 64]",
     "learner.feature_hidden=[32]",
+    "learner.critic_warmup_updates=20",
 ]
 
 
