@@ -135,6 +135,10 @@ def test_unknown_nested_key_lists_valid_keys_of_that_level(tmp_path: Path) -> No
         ("learner:\n  gamma: 1.5\n", ["learner.gamma = 1.5", "<= 1.0"]),
         ("learner:\n  tau: 0\n", ["learner.tau = 0.0", "> 0.0"]),
         ("learner:\n  device: tpu\n", ["learner.device", "'tpu'", "'cpu'", "'cuda'"]),
+        (
+            "learner:\n  max_updates: 500\n  critic_warmup_updates: 500\n",
+            ["learner.critic_warmup_updates = 500", "max_updates = 500", "never be trained"],
+        ),
         ("transport:\n  foxglove: 1\n", ["transport.foxglove", "expected bool", "1"]),
         ("run:\n  name: 12\n", ["run.name", "expected str", "quote"]),
         ("run:\n  name: a/b\n", ["run.name", "'a/b'", "pattern"]),
