@@ -2,7 +2,9 @@
 
 ::
 
-    <run>/config.yaml                          resolved config, written once (RunDir.create)
+    <run>/config.yaml                          resolved config, written once (RunDir.create);
+                                               only RESUMABLE_KEYS may change when reopened
+    <run>/config-history.jsonl                 those changes: old and new hash, what changed
     <run>/transitions/actor-<id>/ep-<n>.mcap   episode files, one folder per actor
     <run>/transitions/quarantine/              episode files the learner could not read
     <run>/checkpoints/policy-<v>.pt            published policies
@@ -22,7 +24,10 @@ episode indices and versions to six, so a plain ``ls`` sorts them; parsers accep
 
 from __future__ import annotations
 
+import json
+import os
 import re
+import time
 from pathlib import Path
 
 from adp.config import (
@@ -104,6 +109,20 @@ def _flat(data: object, prefix: str = "") -> dict[str, object]:
     return {prefix: data}
 
 
+RESUMABLE_KEYS = frozenset(
+    {"learner.max_updates", "local.budget", "local.actors", "local.status_refresh"}
+)
+"""Keys that may change when a run is reopened: the stop criterion and how ``adp local`` runs
+it.  They touch neither the transitions nor the learner's state, so raising ``max_updates``
+extends a run that has stopped; every other difference is refused."""
+
+
+def changed_keys(old: Config, new: Config) -> list[str]:
+    """The flat keys (``section.key``) whose values differ between two configs."""
+    a, b = _flat(config_to_data(old)), _flat(config_to_data(new))
+    return [k for k in a if a.get(k) != b.get(k)]
+
+
 def config_differences(old: Config, new: Config) -> list[str]:
     """``key: old -> new`` for every value that differs between two configs."""
     a, b = _flat(config_to_data(old)), _flat(config_to_data(new))
@@ -142,20 +161,26 @@ class RunDir:
         digest = config_hash(config)
         text = (
             f"# Resolved configuration of this run; config hash {digest}.\n"
-            "# Written once when the run was created; every process of the run reads it.\n"
-            + dump_config(config)
+            "# Written when the run was created (only RESUMABLE_KEYS change on resume).\n"
+            "# Every process of the run reads it.\n" + dump_config(config)
         )
         try:
             atomic_write_text(run.config_path, text, overwrite=False)
         except FileExistsError:
             existing = run.load_config()
             if config_hash(existing) != digest:
+                fixed = [k for k in changed_keys(existing, config) if k not in RESUMABLE_KEYS]
                 diff = config_differences(existing, config)
-                shown = "; ".join(diff[:10]) + ("; ..." if len(diff) > 10 else "")
-                raise RunDirError(
-                    f"{run.path}: the run directory already holds a different configuration "
-                    f"({len(diff)} values differ: {shown}); use a new run directory"
-                ) from None
+                if fixed:
+                    diff = [d for d in diff if d.split(":", 1)[0] in fixed]
+                    shown = "; ".join(diff[:10]) + ("; ..." if len(diff) > 10 else "")
+                    raise RunDirError(
+                        f"{run.path}: the run directory already holds a different configuration "
+                        f"({len(diff)} values differ: {shown}); use a new run directory (only "
+                        f"{', '.join(sorted(RESUMABLE_KEYS))} may change on resume)"
+                    ) from None
+                run._record_change(config_hash(existing), digest, diff)
+                atomic_write_text(run.config_path, text)
         run._config = config
         return run
 
@@ -173,6 +198,35 @@ class RunDir:
         run._config = run.load_config()
         return run
 
+    def _record_change(self, old_hash: str, new_hash: str, diff: list[str]) -> None:
+        """Append one line to config-history.jsonl before config.yaml is replaced."""
+        line = {"unix": time.time(), "from": old_hash, "to": new_hash, "changes": diff}
+        with open(self.config_history_path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(line) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def config_hashes(self) -> frozenset[str]:
+        """The hash of config.yaml and of every earlier version of it (config-history.jsonl).
+
+        Episode files and checkpoints written before a resumable change carry an earlier hash;
+        they belong to this run all the same.  A torn last line (a crash while appending) is
+        skipped: the change it describes never reached config.yaml.
+        """
+        hashes = {config_hash(self.config)}
+        try:
+            lines = self.config_history_path.read_text(encoding="utf-8").splitlines()
+        except FileNotFoundError:
+            lines = []
+        for line in lines:
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(entry, dict):
+                hashes.update(str(entry[k]) for k in ("from", "to") if k in entry)
+        return frozenset(hashes)
+
     def load_config(self) -> Config:
         """Read config.yaml (a ConfigError names the file if it does not validate)."""
         return load_config(self.config_path)
@@ -189,6 +243,10 @@ class RunDir:
     @property
     def config_path(self) -> Path:
         return self.path / CONFIG_NAME
+
+    @property
+    def config_history_path(self) -> Path:
+        return self.path / "config-history.jsonl"
 
     @property
     def stop_path(self) -> Path:

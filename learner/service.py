@@ -109,6 +109,8 @@ class LearnerService:
         device, why = resolve_device(lc.device)
         self._log_line(f"device {device} ({why}); {lc.threads} CPU thread(s)")
         self.hash = config_hash(cfg)
+        self.hashes = self.rd.config_hashes()
+        """This run's hash and those of its earlier configs (a resumed run's older files)."""
         mapping = ActionMapping(cfg.env.action_mode, cfg.actions)
         k = mapping.dim
         self.spec = ActorSpec(
@@ -162,7 +164,7 @@ class LearnerService:
                 continue
             try:
                 ep = read_episode(path)
-                if ep.info.config_hash != self.hash:
+                if ep.info.config_hash not in self.hashes:
                     raise TransportError(f"{path}: written for config {ep.info.config_hash[:12]}, "
                                          f"this run is {self.hash[:12]}")  # fmt: skip
                 sizes = (ep.info.obs_dim, ep.info.act_dim)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import pytest
@@ -54,6 +55,34 @@ def test_create_refuses_a_different_config(tmp_path: Path) -> None:
     assert str(tmp_path / "run") in msg and "different configuration" in msg
     assert "learner.gamma: 0.95 -> 0.5" in msg
     assert load_config(tmp_path / "run" / "config.yaml") == cfg  # untouched
+
+
+def test_a_resumed_run_may_raise_its_stop_criterion(tmp_path: Path) -> None:
+    cfg = load_config(DEBUG)
+    RunDir.create(tmp_path / "run", cfg)
+    longer = dataclasses.replace(
+        cfg,
+        learner=dataclasses.replace(cfg.learner, max_updates=cfg.learner.max_updates + 5000),
+        local=dataclasses.replace(cfg.local, budget="3h"),
+    )
+    run = RunDir.create(tmp_path / "run", longer)
+    assert run.config == longer and RunDir.open(run.path).config == longer
+    history = [json.loads(x) for x in run.config_history_path.read_text().splitlines()]
+    assert [(h["from"], h["to"]) for h in history] == [(config_hash(cfg), config_hash(longer))]
+    assert any(c.startswith("learner.max_updates:") for c in history[0]["changes"])
+    # Episode files written under the first config still belong to the run.
+    assert RunDir.open(run.path).config_hashes() == {config_hash(cfg), config_hash(longer)}
+    # A torn last line is skipped, not fatal.
+    with open(run.config_history_path, "a") as f:
+        f.write('{"from": "abc')
+    assert RunDir.open(run.path).config_hashes() == {config_hash(cfg), config_hash(longer)}
+    # Mixed with a change that is not resumable: refused, naming only the fixed key.
+    mixed = dataclasses.replace(longer, learner=dataclasses.replace(longer.learner, gamma=0.5))
+    with pytest.raises(RunDirError) as info:
+        RunDir.create(tmp_path / "run", mixed)
+    msg = str(info.value)
+    assert "learner.gamma: 0.95 -> 0.5" in msg and "max_updates:" not in msg.split("(only")[0]
+    assert load_config(run.config_path) == longer  # untouched
 
 
 def test_open_checks(tmp_path: Path) -> None:

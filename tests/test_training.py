@@ -107,6 +107,33 @@ def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
 
 
 @pytest.mark.slow
+def test_a_stopped_run_goes_on_when_its_max_updates_is_raised(tmp_path) -> None:
+    """Resuming with a higher learner.max_updates (a resumable key) changes the run's hash;
+    the files written under the first config are still this run's, a stranger's are not."""
+    rd = make_run(tmp_path, [*SMALL, "learner.max_updates=60"])
+    write_episodes(rd, 4)  # 100 transitions
+    assert learner(rd) == 0
+    assert rd.stop_path.exists()
+    write_episodes(rd, 4, start=4)  # written by the actors before they saw STOP: the old hash
+    stranger = synthetic_episode(np.random.default_rng(9), n=10)
+    write_synthetic(
+        rd.episode_path(0, 50), stranger, foxglove=False, actor_id=0, world_id=0,
+        policy_version=0, episode_index=50, config_hash="f" * 64,
+    )  # fmt: skip
+    cfg = load_config(REPO / "configs" / "debug.yaml", [*SMALL, "learner.max_updates=180"])
+    rd = RunDir.create(rd.path, cfg)
+    rd.stop_path.unlink()  # as adp local does
+    write_episodes(rd, 2, start=8)  # the new hash
+    assert learner(rd) == 0
+    st = IngestState.load(rd.learner_state_dir)
+    assert st is not None and st.episodes == 10 and st.transitions == 250
+    latest = read_latest(rd.checkpoints_dir)
+    assert latest is not None and latest["updates"] == 180
+    assert (rd.quarantine_dir / "actor-000-ep-000050.mcap").exists()
+    assert "written for config ffffffffffff" in rd.log_path("learner").read_text()
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("slack", [0, 30])
 def test_learner_publishes_a_version_only_once_caught_up(tmp_path, slack: int) -> None:
     """updates_per_transition holds both ways: no update ahead of the data, and no new
