@@ -251,3 +251,26 @@ class RayIndex:
     def clear(self, x: float, y: float, d: float) -> bool:
         """True if no shape comes within d (m, >= 0) of (x, y): every circle's disc and every
         segment is farther; ValueError for non-finite arguments or d < 0."""
+
+# --- the robot plant (plant.c) -----------------------------------------------------------------
+
+PLANT_NPARAMS: int
+PLANT_NSTATE: int
+
+def plant_check(params: Buffer) -> None:
+    """ValueError naming the first bad entry of a plant parameter vector ((PLANT_NPARAMS,)
+    float64, the layout of adp/csrc/plant.h)."""
+
+def plant_advance(
+    params: Buffer,
+    state: Buffer,
+    duration: float,
+    cmd_at: float,
+    cmd_v: float,
+    cmd_w: float,
+    out: Buffer,
+) -> int:
+    """Advance the plant state ((PLANT_NSTATE,) float64, writable) by duration s (> 0); the
+    command (cmd_v, cmd_w) arrives cmd_at s into it (< 0: none).  out ((4,) float64) gets
+    the base origin's displacement (dx, dy) in the start chassis frame, the heading change and
+    the largest slip speed.  Returns the substep count."""

@@ -30,6 +30,8 @@ import re
 import time
 from pathlib import Path
 
+import yaml
+
 from adp.config import (
     Config,
     config_hash,
@@ -228,7 +230,17 @@ class RunDir:
         return frozenset(hashes)
 
     def load_config(self) -> Config:
-        """Read config.yaml (a ConfigError names the file if it does not validate)."""
+        """Read config.yaml (a ConfigError names the file if it does not validate).
+
+        A run written before ``env.plant`` existed has no such key and ran on the ideal
+        plant, whatever today's default: it reads as ``ideal``."""
+        try:
+            data = yaml.safe_load(self.config_path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError):
+            data = None  # load_config names the problem
+        env = data.get("env") if isinstance(data, dict) else None
+        if isinstance(env, dict) and "plant" not in env:
+            return load_config(self.config_path, ["env.plant=ideal"])
         return load_config(self.config_path)
 
     @property

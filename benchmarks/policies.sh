@@ -9,6 +9,9 @@
 # 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
 # world by world with COUNTERPART's runs in results/eval/baselines.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
+#
+# PLANT (default ideal) is the robot: the committed baselines and policies of issue 13 ran on
+# the ideal plant; PLANT=barn BASE=<barn baselines> compares on the BARN robot (issue 14).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 NAME=$1 METHOD=$2 COUNTER=$3
@@ -20,17 +23,18 @@ POLICY=results/policies/$NAME.pt
 CONFIG=results/policies/$NAME.yaml
 WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
-BASE=results/eval/baselines.jsonl.gz
+BASE=${BASE:-results/eval/baselines.jsonl.gz}
+PLANT=${PLANT:-ideal}
 if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then
     gzip -dc "$OUT" >"$WORK.tmp" && mv "$WORK.tmp" "$WORK"
 fi
 for r in $(seq 1 "$RUNS"); do
     "$ADP" eval --method "$METHOD" --policy "$POLICY" --config "$CONFIG" --split test \
-        --max-speed "$SPEEDS" --runs "$r" --workers "$WORKERS" --out "$WORK"
+        --max-speed "$SPEEDS" --runs "$r" --workers "$WORKERS" --plant "$PLANT" --out "$WORK"
 done
 gzip -9 -n -c "$WORK" >"$OUT.tmp" && mv "$OUT.tmp" "$OUT"
 for fmt in md json; do
     "$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
-        --out "results/eval/${NAME}_vs_${COUNTER}.$fmt"
+        --plant "$PLANT" --out "results/eval/${NAME}_vs_${COUNTER}.$fmt"
 done
 cat "results/eval/${NAME}_vs_${COUNTER}.md"

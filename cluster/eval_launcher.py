@@ -22,7 +22,7 @@ from pathlib import Path
 from adp.config import Config, default_config, load_config
 from adp.errors import EvaluationError
 from adp.evaluation.episode import policy_run_config
-from adp.evaluation.runner import EvalPlan, pending
+from adp.evaluation.runner import EvalPlan, pending, plant_of
 from adp.methods import get_method
 from cluster.paths import check_job_path
 from cluster.render import WORLD_ID, Argv, ShellVar, adp_launcher
@@ -61,6 +61,8 @@ def task_command(args: argparse.Namespace, plan: EvalPlan, out: Path, launcher: 
         cmd += ["--policy", str(plan.policy)]
     if plan.label is not None:
         cmd += ["--label", plan.label]
+    plant, scale = plant_of(plan.env)
+    cmd += ["--plant", plant, "--compute-scale", repr(scale)]
     if getattr(args, "config", None) is not None:
         cmd += ["--config", str(Path(args.config).resolve())]
     cmd += ["--out", str(out)]

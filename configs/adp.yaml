@@ -11,6 +11,7 @@ run:
 env:
   planner: ddp                 # the standalone system: DDP sampler, modes and recovery
   action_mode: decremental
+  plant: ideal                 # as trained: before the barn plant existed (issue 14)
 
 actors:
   count: 1
@@ -35,12 +36,12 @@ learner:
   critic_warmup_updates: 2048
   updates_per_transition: 1.0
   publish_slack: 128            # as trained (the default is 0; no measured difference here)
-  max_updates: 200_000
+  max_updates: 420_000         # about two hours here; raised from 200_000 on resume (27 min + 85 min)
   checkpoint_every: 10_000
   keep_checkpoints: 5
   critic_hidden: [512, 256]
 
 local:
-  budget: 40m
+  budget: 2h
   actors: 1
   status_refresh: 30.0

@@ -10,6 +10,7 @@ run:
 env:
   planner: mppi
   action_mode: decremental
+  plant: ideal                 # as trained: before the barn plant existed (issue 14)
 
 actors:
   count: 1

@@ -11,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import adp  # noqa: F401  (registers ADPNav-v0)
+from adp.config.schema import EnvConfig
 from adp.envs.nav_env import ADPNavEnv
 from adp.sim.bullet import pybullet as p
 
@@ -24,7 +25,7 @@ def make(worlds, **kw) -> ADPNavEnv:
 def test_registered_on_import(generated_worlds) -> None:
     env = gym.make("ADPNav-v0", planner="dwa", worlds=generated_worlds)
     try:
-        assert env.observation_space.shape == (731,)
+        assert env.observation_space.shape == (732,)
     finally:
         env.close()
 
@@ -64,10 +65,37 @@ def test_obstacle_term_equals_the_rule_on_the_clearance(generated_worlds) -> Non
 
 
 def test_passes_gymnasium_env_checker(generated_worlds) -> None:
-    # Wall-clock planner timings are the only non-reproducible part of an info.
-    env = make(generated_worlds, measure_time=False)
+    """The default environment as it is (the barn plant, whose planner times are the latency
+    model's); on the ideal plant the wall-clock planner times are the only non-reproducible
+    part of an info, so it passes with measure_time=False."""
+    env = gym.make("ADPNav-v0", worlds=generated_worlds)
+    try:
+        assert env.unwrapped.sim.plant_name == "barn"
+        check_env(env.unwrapped, skip_render_check=True)
+    finally:
+        env.close()
+    env = make(generated_worlds, measure_time=False, config=EnvConfig(plant="ideal"))
     try:
         check_env(env, skip_render_check=True)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("plant", ["barn", "ideal"])
+def test_the_latency_is_observed_and_reported(generated_worlds, plant: str) -> None:
+    env = make(generated_worlds, config=EnvConfig(plant=plant))
+    try:
+        obs, info = env.reset(seed=3, options={"world_id": 0})
+        assert obs[-1] == 0.0 and info["latency_ms"] == 0.0
+        obs, _, _, _, info = env.step(env.mapping.initial_action())
+        last = env.episode.last
+        assert last is not None
+        if plant == "barn":
+            assert 0.0 < last.latency < 0.05 and info["latency_ms"] > 0.0
+            assert obs[-1] == pytest.approx(min(1.0, last.latency / 0.1), rel=1e-6)
+            assert info["planner_us"] == pytest.approx(1e3 * info["latency_ms"] * 5, rel=1e-6)
+        else:
+            assert last.latency == 0.0 and obs[-1] == 0.0 and info["latency_ms"] == 0.0
     finally:
         env.close()
 
@@ -79,7 +107,7 @@ def test_observation_layout_per_action_mode(generated_worlds, mode: str, k: int)
     env = make(generated_worlds, action_mode=mode)
     try:
         obs, info = env.reset(seed=1, options={"world_id": 0})
-        assert obs.shape == (727 + k,) and obs.dtype == np.float32
+        assert obs.shape == (728 + k,) and obs.dtype == np.float32
         assert env.action_space.shape == (k,)
         assert np.all(obs >= -1.0) and np.all(obs <= 1.0)
         a0 = env.mapping.initial_action()

@@ -81,6 +81,19 @@ def test_label_is_optional_in_the_line_and_names_the_row() -> None:
             RunRecord.from_dict({**plain.to_dict(), "label": bad})
 
 
+def test_every_record_names_its_plant_and_older_lines_read_as_ideal() -> None:
+    barn = make_record(plant="barn", compute_scale=2.0, latency_ms_mean=0.8)
+    data = json.loads(barn.to_json())
+    assert (data["plant"], data["compute_scale"], data["latency_ms_mean"]) == ("barn", 2.0, 0.8)
+    assert barn.key().plant == "barn" and barn.key().compute_scale == 2.0
+    assert barn.key() != make_record().key()  # the same run on another robot is another run
+    old = make_record().to_dict()
+    for k in ("plant", "compute_scale", "latency_ms_mean"):
+        old.pop(k)  # a line from before the plant existed
+    r = RunRecord.from_dict(old)
+    assert (r.plant, r.compute_scale, r.latency_ms_mean) == ("ideal", 1.0, 0.0)
+
+
 def test_json_integers_accepted_for_floats() -> None:
     data = make_record(time_s=20.0, optimal_time_s=5.0).to_dict()
     data.update(time_s=20, optimal_time_s=5, max_speed=2, planner_us_mean=1, planner_us_max=3)
@@ -110,6 +123,10 @@ BAD_FIELDS: list[tuple[str, Any]] = [
     ("policy_path", ""),
     ("policy_version", -2),
     ("software_version", ""),
+    ("plant", "mars"),
+    ("plant", None),
+    ("compute_scale", 0.0),
+    ("latency_ms_mean", -1.0),
 ]
 
 

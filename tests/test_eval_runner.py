@@ -41,9 +41,22 @@ def test_eval_writes_records_and_resumes(generated_worlds, tmp_path, capsys) -> 
     wider = [a if a != "2" else "3" for a in args]
     assert main(wider) == 0
     assert len(read_records(out)) == 6
-    key = RunKey("DWA", str(generated_worlds), 0, 2.0, 12, None, None)
+    key = RunKey("DWA", str(generated_worlds), 0, 2.0, 12, None, None, None, "barn", 1.0)
     assert key in recorded_keys(out)
     assert "already in" in capsys.readouterr().err
+    assert all(r.plant == "barn" and r.latency_ms_mean > 0 for r in read_records(out))
+    # The same runs on the other plant are other runs; a table of both refuses to mix them.
+    assert main([*args, "--plant", "ideal"]) == 0
+    recs = read_records(out)
+    assert len(recs) == 10 and sum(r.plant == "ideal" for r in recs) == 4
+    assert all(r.latency_ms_mean == 0.0 for r in recs if r.plant == "ideal")
+    capsys.readouterr()
+    assert main(["export", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert "ran on 2 robots" in err and "barn (compute scale 1): 6 runs" in err
+    assert "--plant" in err
+    assert main(["export", str(out), "--plant", "ideal"]) == 0
+    assert "Robot: the ideal plant" in capsys.readouterr().out
 
 
 def test_eval_label_makes_a_row_of_its_own(generated_worlds, tmp_path, capsys) -> None:
@@ -56,7 +69,9 @@ def test_eval_label_makes_a_row_of_its_own(generated_worlds, tmp_path, capsys) -
     assert main([*base, "--label", "DWA-ADP (again)"]) == 0  # resumes: nothing new
     recs = read_records(out)
     assert [r.label for r in recs] == [None, "DWA-ADP (again)"]
-    assert recs[0].key()[:-1] == recs[1].key()[:-1]  # the same run otherwise
+    k0, k1 = recs[0].key()._asdict(), recs[1].key()._asdict()
+    assert k0.pop("label") is None and k1.pop("label") == "DWA-ADP (again)"
+    assert k0 == k1  # the same run otherwise
     capsys.readouterr()
     assert main(["export", str(out), "--format", "csv"]) == 0
     rows = [line.split(",")[2] for line in capsys.readouterr().out.splitlines()[1:]]

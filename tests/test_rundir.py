@@ -85,6 +85,18 @@ def test_a_resumed_run_may_raise_its_stop_criterion(tmp_path: Path) -> None:
     assert load_config(run.config_path) == longer  # untouched
 
 
+def test_a_run_from_before_the_plant_reads_as_the_ideal_plant(tmp_path: Path) -> None:
+    cfg = load_config(DEBUG)
+    assert cfg.env.plant == "barn"  # today's default
+    run = RunDir.create(tmp_path / "run", cfg)
+    text = run.config_path.read_text()
+    old = "\n".join(line for line in text.splitlines() if not line.startswith("  plant:"))
+    assert old != text
+    run.config_path.write_text(old + "\n")
+    assert RunDir.open(run.path).config.env.plant == "ideal"
+    assert RunDir.open(run.path).config.env.planner == cfg.env.planner
+
+
 def test_open_checks(tmp_path: Path) -> None:
     with pytest.raises(RunDirError, match="no such run directory"):
         RunDir.open(tmp_path / "nothing")

@@ -96,7 +96,7 @@ def test_learner_ingests_each_file_once_and_publishes(tmp_path) -> None:
     assert (rd.quarantine_dir / "actor-000-ep-000099.mcap").exists()
     log = rd.log_path("learner").read_text()
     assert "quarantined actor-000-ep-000099.mcap" in log
-    assert "quarantined actor-000-ep-000098.mcap" in log and "sizes (730, 3)" in log
+    assert "quarantined actor-000-ep-000098.mcap" in log and "sizes (731, 3)" in log
     v = latest_version(rd.checkpoints_dir)
     assert v is not None
     actor, meta = load_policy(rd.checkpoint_path(v))

@@ -24,6 +24,8 @@ from adp.config.units import (
 Planner = Literal["dwa", "mppi", "log_mppi", "ddp"]
 ActionMode = Literal["fixed", "decremental", "incremental", "unconstrained"]
 Split = Literal["train", "test", "all"]
+Plant = Literal["barn", "ideal"]
+ComputeTime = Literal["model", "measured"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,23 @@ class EnvConfig:
         60.0,
         "Physics simulation rate (Hz): 60 gives 3 steps per 20 Hz planner cycle; tracking of "
         "(v, w) is checked at 50-240 Hz.",
+        gt=0.0,
+    )
+    plant: Plant = opt(
+        "barn",
+        "The robot: barn (the BARN benchmark's Jackal: tyre friction, wheel and IMU odometry, "
+        "planning in real time) or ideal (the planner's own model, true pose, commands at once; "
+        "the robot of the results committed before the plant existed).",
+    )
+    compute_time: ComputeTime = opt(
+        "model",
+        "Planning latency on the barn plant: model (a deterministic model of the C core's work "
+        "counters, reproducible) or measured (this machine's wall clock; not reproducible).",
+    )
+    compute_scale: float = opt(
+        1.0,
+        "Factor on the planning latency (barn plant): 1 is this C core on the machine that "
+        "measured the model; larger for a slower on-board computer.",
         gt=0.0,
     )
     max_decisions: int = opt(

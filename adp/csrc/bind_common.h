@@ -32,5 +32,6 @@ int adp_finite_arg(double v, const char *name);
 int adp_bind_planner(PyObject *m);
 int adp_bind_astar(PyObject *m);
 int adp_bind_raycast(PyObject *m);
+int adp_bind_plant(PyObject *m);
 
 #endif

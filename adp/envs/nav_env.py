@@ -1,9 +1,11 @@
 """``ADPNav-v0``: the ADP meta-environment (gymnasium).
 
 One step is one RL decision: the action selects the dynamics schedule (``adp.envs.actions``),
-then the navigation stack runs ``decision_period * planner_rate`` planner cycles (5 at 0.25 s
-and 20 Hz) on the pybullet Jackal in a BARN world.  Observation (float32, 727 + k,
-``observation_size(k)``):
+then the navigation stack runs for ``decision_period`` of simulated time on the pybullet Jackal
+in a BARN world: ``decision_period * planner_rate`` planner cycles (5 at 0.25 s and 20 Hz), or
+fewer on the barn plant when planning overruns its period (``env.plant``, adp.sim.plant).
+Observation (float32, 728 + k, ``observation_size(k)``), from what the robot knows (its
+odometry on the barn plant, the truth on the ideal one):
 
 - 720 laser ranges clipped at ``laser_clip`` (3 m) and normalised to [-1, 1];
 - the previous action (k values in [-1, 1]);
@@ -12,11 +14,14 @@ and 20 Hz) on the pybullet Jackal in a BARN world.  Observation (float32, 727 + 
   speeds (``reset(options={"max_speed": ...})``), so it must know which one it drives at (the
   paper's 726 + k has no such entry: it trains at one speed);
 - distance and bearing to the local goal and to the global goal (distance / 10 m clipped to 1,
-  bearing / pi).
+  bearing / pi);
+- the last cycle's planning latency / 0.1 s, clipped to 1 (0 on the ideal plant).
 
-``info`` holds the outcome flags, the BARN clock time and score, the schedule used and the
-planner's wall time this step (``planner_us``; 0 with ``measure_time=False``, which makes
-infos bitwise reproducible).
+``info`` holds the outcome flags, the BARN clock time and score, the schedule used, the
+planner's computation time this step (``planner_us``) and the mean latency per cycle
+(``latency_ms``).  On the barn plant both are the latency model's (adp.sim.latency), so infos
+are bitwise reproducible; on the ideal plant ``planner_us`` is the wall time (0 with
+``measure_time=False``) and ``latency_ms`` 0.
 
 Reward (REFERENCE "RL setup"): ``time`` every step, ``progress`` times the metres gained
 toward the goal, the obstacle term ``-obstacle * (1 - d/d0)^2`` when the mean footprint
@@ -45,6 +50,7 @@ from adp.envs.actions import ActionMapping, ScheduleChoice
 from adp.envs.observation import SCAN_SIZE, observation_size
 from adp.methods import make_controller
 from adp.sim import jackal, laser
+from adp.sim.latency import Latency
 from adp.sim.navigation import Episode, NavSettings, to_robot_frame
 from adp.sim.simulation import Simulation
 from adp.worlds import geometry
@@ -56,6 +62,8 @@ N_BEAMS = laser.N_BEAMS
 assert N_BEAMS == SCAN_SIZE
 V_SCALE, W_SCALE = 2.0, 4.0
 DIST_SCALE = 10.0
+LATENCY_SCALE = 0.1
+"""Planning latency (s) that the observation shows as 1 (it is clipped there)."""
 HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
 """Footprint half extents (m) for the obstacle term's clearance."""
 _COS, _SIN = np.cos(laser.ANGLES), np.sin(laser.ANGLES)
@@ -120,9 +128,12 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         # The standalone system (modes and recovery) goes with the DDP sampler by default.
         self.system = (cfg.planner == "ddp") if system is None else bool(system)
-        self.sim = Simulation(physics_hz=cfg.physics_rate)
+        self.sim = Simulation(physics_hz=cfg.physics_rate, plant=cfg.plant)
         self.controller = make_controller(cfg.planner, system=self.system, seed=seed)
-        self.episode = Episode(self.sim, self.controller, self.nav)
+        latency = None
+        if cfg.plant == "barn":
+            latency = Latency(cfg.planner, cfg.compute_time, cfg.compute_scale)
+        self.episode = Episode(self.sim, self.controller, self.nav, latency)
         self.world: World | None = None
         self.optimal_time = math.nan
         self.prev_action = self.mapping.initial_action().astype(np.float32)
@@ -169,12 +180,20 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         ep = self.episode
         d0 = ep.goal_distance()
         planner_ns = 0
-        for _ in range(self.cycles_per_decision):
-            info_c = ep.cycle(choice.dts)
-            planner_ns += info_c.planner_ns
-            self.trajectory.append(self.sim.pose())
-            if ep.outcome.done:
-                break
+        latencies: list[float] = []
+        if ep.latency is None:  # the ideal plant: a fixed count of cycles
+            for _ in range(self.cycles_per_decision):
+                info_c = ep.cycle(choice.dts)
+                planner_ns += info_c.planner_ns
+                self.trajectory.append(self.sim.pose())
+                if ep.outcome.done:
+                    break
+        else:  # real time: the decision period, however many cycles fit (overruns: fewer)
+            end = self.sim.sim_time + self.cfg.decision_period - 0.5 / self.sim.physics_hz
+            while self.sim.sim_time < end and not ep.outcome.done:
+                info_c = ep.cycle(choice.dts)
+                latencies.append(info_c.latency)
+                self.trajectory.append(self.sim.pose())
         self.decisions += 1
         self.prev_action = a.astype(np.float32)
         self.last_choice = choice
@@ -189,7 +208,11 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
             reward += r.success
         elif o.collision:
             reward += r.collision
-        info = self._info(planner_ns / 1e3 if self.measure_time else 0.0)
+        if ep.latency is None:
+            info = self._info(planner_ns / 1e3 if self.measure_time else 0.0)
+        else:  # the latency's computation time: the model's (reproducible) or measured
+            info = self._info(sum(latencies) * 1e6)
+            info["latency_ms"] = 1e3 * sum(latencies) / max(1, len(latencies))
         info["truncated_by_decisions"] = by_decisions
         return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
@@ -210,14 +233,20 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         ep = self.episode
         clip = self.cfg.laser_clip
         scan = np.minimum(ep.scan, clip) * (2.0 / clip) - 1.0
-        pose = self.sim.pose()
-        v, w = self.sim.velocity()
+        pose, (v, w) = self.sim.estimate()  # what the robot believes, as its planner does
         lg = ep.navigator.local_goal((pose[0], pose[1]))
         goals = []
         for g in (lg, geometry.GOAL):
             gx, gy = to_robot_frame(g, pose)
             goals += [min(1.0, math.hypot(gx, gy) / DIST_SCALE), math.atan2(gy, gx) / math.pi]
-        tail = [v / V_SCALE, w / W_SCALE, self.nav.max_speed / V_SCALE, *goals]
+        latency = ep.last.latency if ep.last is not None else 0.0
+        tail = [
+            v / V_SCALE,
+            w / W_SCALE,
+            self.nav.max_speed / V_SCALE,
+            *goals,
+            latency / LATENCY_SCALE,
+        ]
         obs = np.concatenate([scan, self.prev_action, np.clip(tail, -1.0, 1.0)])
         return obs.astype(np.float32)
 
@@ -264,6 +293,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
             "schedule": None if choice is None else choice.params,
             "dts": None if choice is None else choice.dts.copy(),
             "planner_us": planner_us,
+            "latency_ms": 0.0,
             "decisions": self.decisions,
         }
 

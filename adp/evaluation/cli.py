@@ -13,8 +13,12 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from adp.errors import AdpError
+
+if TYPE_CHECKING:
+    from adp.evaluation.records import RunRecord
 
 _SUFFIX_FORMATS = {".md": "md", ".tex": "tex", ".csv": "csv"}
 
@@ -112,6 +116,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="IDS",
         help="restrict to these world ids, e.g. 0,4,10-20 (for hard50: instead of the hard50 split)",
     )
+    p.add_argument(
+        "--plant",
+        choices=("barn", "ideal"),
+        default=None,
+        help="only the runs on this robot (a table shows one; default: the files' only one)",
+    )
+    p.add_argument(
+        "--compute-scale",
+        type=float,
+        default=None,
+        help="only the runs at this compute scale (barn plant)",
+    )
     p.set_defaults(func=run_export)
 
 
@@ -164,6 +180,7 @@ def _export(args: argparse.Namespace) -> tuple[str, str]:
         if not got:
             raise ResultsError(f"{f}: empty results file (no records)")
         records.extend(got)
+    records = select_robot(records, args.plant, args.compute_scale)
     ids: Sequence[int] | None = args.ids
     source = "--ids"
     if args.table == "hard50" and ids is None:
@@ -177,6 +194,28 @@ def _export(args: argparse.Namespace) -> tuple[str, str]:
         world_ids_source=source,
     )
     return render(table, fmt), fmt
+
+
+def select_robot(
+    records: list[RunRecord], plant: str | None, compute_scale: float | None
+) -> list[RunRecord]:
+    """The records of one plant (and compute scale) when asked; ResultsError if none is left."""
+    from adp.evaluation.records import ResultsError
+
+    kept = [
+        r
+        for r in records
+        if (plant is None or r.plant == plant)
+        and (compute_scale is None or r.compute_scale == compute_scale)
+    ]
+    if not kept:
+        have = sorted({(r.plant, r.compute_scale) for r in records})
+        raise ResultsError(
+            f"no runs on plant {plant or 'any'} at compute scale "
+            f"{'any' if compute_scale is None else f'{compute_scale:g}'}; the files have "
+            + ", ".join(f"{p} ({c:g})" for p, c in have)
+        )
+    return kept
 
 
 def _write_atomic(path: Path, text: str) -> None:

@@ -90,6 +90,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument("--seed", type=_seed, default=0, help="seed of the resampling (0)")
     p.add_argument("--confidence", type=_confidence, default=0.95, help="interval level (0.95)")
+    p.add_argument(
+        "--plant",
+        choices=("barn", "ideal"),
+        default=None,
+        help="only the runs on this robot (both rows must have run on one; default: any)",
+    )
+    p.add_argument(
+        "--compute-scale", type=float, default=None, help="only the runs at this compute scale"
+    )
     p.set_defaults(func=run_compare)
 
 
@@ -124,6 +133,9 @@ def _compare(args: argparse.Namespace, fmt: str) -> str:
         if not got:
             raise ResultsError(f"{f}: empty results file (no records)")
         records.extend(got)
+    from adp.evaluation.cli import select_robot
+
+    records = select_robot(records, args.plant, args.compute_scale)
     if args.split is not None:
         from adp.worlds.splits import split_ids
 

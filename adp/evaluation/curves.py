@@ -480,6 +480,7 @@ def evaluate_archive(
     returns the new records.  Versions and runs already in ``out`` are skipped; a stop signal
     ends it after the runs in flight (rerun to go on)."""
     from adp.checkpoints import list_versions
+    from adp.config.schema import EnvConfig
     from adp.errors import EvaluationError
     from adp.evaluation.run_cli import _worlds
     from adp.evaluation.runner import EvalPlan, StopRequest, evaluation_environment, run_eval
@@ -525,6 +526,13 @@ def evaluate_archive(
             f"adp curves: warning: worlds {overlap} are among the run's training worlds", file=err
         )
     env_cfg, actions = evaluation_environment(cfg)
+    # held back from the run's own training: on the robot it trained on
+    env_cfg = dataclasses.replace(
+        env_cfg or EnvConfig(),
+        plant=cfg.env.plant,
+        compute_time=cfg.env.compute_time,
+        compute_scale=cfg.env.compute_scale,
+    )
     labelled = "label" in {f.name for f in dataclasses.fields(EvalPlan)}
     stop = stop if stop is not None else StopRequest()
     new: list[Any] = []

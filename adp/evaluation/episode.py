@@ -20,6 +20,7 @@ from adp import __version__
 from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.envs.actions import ActionMapping
 from adp.envs.nav_env import ADPNavEnv
+from adp.envs.observation import legacy_observation_size
 from adp.errors import CheckpointError, EvaluationError
 from adp.evaluation.records import RunRecord
 from adp.methods import Method
@@ -88,6 +89,12 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
 
     policy = resolve_policy_path(policy)
     actor, meta = load_policy(policy)
+    if meta.spec.action_dim == env.mapping.dim and meta.spec.obs_dim == legacy_observation_size(
+        env.mapping.dim
+    ):
+        # trained before the observation had its last entry, the planning latency
+        runner = PolicyRunner(actor)
+        return PolicySource(lambda obs: runner(obs[:-1]), str(policy), meta.version)
     if (meta.spec.obs_dim, meta.spec.action_dim) != (obs_dim, env.mapping.dim):
         raise CheckpointError(
             f"{policy}: the policy takes {meta.spec.obs_dim} observations and gives "
@@ -193,6 +200,9 @@ def run_episode(
         policy_path=source.path,
         policy_version=source.version,
         software_version=__version__,
+        plant=env.cfg.plant,
+        compute_scale=float(env.cfg.compute_scale) if env.cfg.plant == "barn" else 1.0,
+        latency_ms_mean=1e3 * ep.latency_mean,
     )
     return EpisodeResult(
         record=rec,

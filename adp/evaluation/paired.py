@@ -33,7 +33,7 @@ import numpy as np
 
 from adp.evaluation.protocol import drop_duplicates, effective_time
 from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
-from adp.evaluation.tables import speed_text
+from adp.evaluation.tables import robot_note, speed_text
 
 FORMATS = ("md", "json", "csv")
 JSON_KIND = "adp.paired_comparison"
@@ -109,6 +109,8 @@ class Comparison:
     resamples: int
     seed: int
     speeds: tuple[SpeedComparison, ...]
+    robot: str = ""
+    """The note naming the one robot both rows ran on (adp.evaluation.tables.robot_note)."""
 
 
 def row_name(record: RunRecord) -> str:
@@ -167,6 +169,7 @@ def compare(
         name = row_name(r)
         if name in (method, baseline):
             cells[(name, _speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
+    robot = robot_note([r for r in records if row_name(r) in (method, baseline)])
 
     speeds_a = {s for (n, s) in cells if n == method}
     speeds_b = {s for (n, s) in cells if n == baseline}
@@ -204,6 +207,7 @@ def compare(
         resamples=resamples,
         seed=seed,
         speeds=tuple(out),
+        robot=robot,
     )
 
 
@@ -362,6 +366,8 @@ def render_markdown(c: Comparison) -> str:
         f"per-world differences ({c.resamples:,} random flips). Better: higher score and "
         f"success, lower time; equal within {EQUAL_TOLERANCE:g}.",
     ]
+    if c.robot:
+        lines += ["", c.robot]
     for s in c.speeds:
         if s.only_a or s.only_b:
             lines.append("")
@@ -386,6 +392,7 @@ def to_jsonable(c: Comparison, sources: Sequence[str] = ()) -> dict[str, Any]:
         "method": c.method,
         "baseline": c.baseline,
         "sources": list(sources),
+        "robot": c.robot,
         "per_world": "mean of all runs (no trimming); a failed run counts 50 s in time_s",
         "difference": "method - baseline, mean over the common worlds",
         "interval": {

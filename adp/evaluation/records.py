@@ -16,6 +16,11 @@ A line looks like (one line in the file, wrapped here)::
 A run evaluated with ``adp eval --label NAME`` also has ``"label": "NAME"``, the name of its row
 in the tables (two evaluations of one method with different policies, side by side); the key
 is left out when there is no label, so such lines read as before.
+
+Every run names the robot it ran on: ``"plant"`` (``barn`` or ``ideal``, adp.sim.plant), the
+``"compute_scale"`` of its planning latency and the ``"latency_ms_mean"`` it met per cycle.
+Lines written before the plant existed have none of the three and read as the ideal plant
+(scale 1, latency 0), which is the robot they ran on.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ import dataclasses
 import json
 import math
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, get_args
 
+from adp.config.schema import Plant
 from adp.errors import AdpError
 from adp.evaluation.score import run_score
 
@@ -64,6 +70,8 @@ class RunKey(NamedTuple):
     policy_path: str | None
     policy_version: int | None
     label: str | None = None
+    plant: str = "ideal"
+    compute_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -104,6 +112,12 @@ class RunRecord:
     """``adp`` version (and, if known, commit) that produced the run."""
     label: str | None = None
     """Name of the run's row in the tables (``adp eval --label``); None: the method's name."""
+    plant: str = "ideal"
+    """The robot the run was on (``env.plant``): barn or ideal."""
+    compute_scale: float = 1.0
+    """``env.compute_scale`` of the run (its planning latency's factor; 1 on the ideal plant)."""
+    latency_ms_mean: float = 0.0
+    """Mean planning latency per cycle (ms of simulated time; 0 on the ideal plant)."""
 
     @property
     def row(self) -> str:
@@ -123,6 +137,8 @@ class RunRecord:
             self.policy_path,
             self.policy_version,
             self.label,
+            self.plant,
+            self.compute_scale,
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -168,7 +184,7 @@ class RunRecord:
         return cls.from_dict(data, source=source)
 
 
-_OPTIONAL_FIELDS = frozenset({"label"})
+_OPTIONAL_FIELDS = frozenset({"label", "plant", "compute_scale", "latency_ms_mean"})
 """Fields a line may leave out (the dataclass default applies)."""
 
 
@@ -235,3 +251,7 @@ def _validate(r: RunRecord) -> None:
         raise RecordError("policy_version", "set while policy_path is null")
     _check_str("software_version", r.software_version)
     _check_str("label", r.label, optional=True)
+    if r.plant not in get_args(Plant):
+        raise RecordError("plant", f"expected one of {', '.join(get_args(Plant))}, got {r.plant!r}")
+    _check_number("compute_scale", r.compute_scale, positive=True)
+    _check_number("latency_ms_mean", r.latency_ms_mean)

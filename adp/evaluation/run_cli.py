@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from dataclasses import replace
 from pathlib import Path
+from typing import get_args
 
-from adp.config.schema import ActionsConfig, EnvConfig
+from adp.config.schema import ActionsConfig, EnvConfig, Plant
 from adp.errors import EvaluationError as EvalError
 from adp.errors import WorldError
 from adp.evaluation.cli import _float_list, parse_ids
@@ -58,14 +60,25 @@ def _environment(args: argparse.Namespace) -> tuple[EnvConfig | None, ActionsCon
     from adp.evaluation.runner import evaluation_environment
 
     if args.config is not None:
-        return evaluation_environment(load_config(args.config))
-    cfg = policy_run_config(args.policy)
-    if cfg is not None:
-        print(
-            f"environment: action ranges and decision timing of the policy's run ({cfg.run.name})",
-            file=sys.stderr,
-        )
-    return evaluation_environment(cfg)
+        env, actions = evaluation_environment(load_config(args.config))
+    else:
+        cfg = policy_run_config(args.policy)
+        if cfg is not None:
+            print(
+                "environment: action ranges and decision timing of the policy's run "
+                f"({cfg.run.name})",
+                file=sys.stderr,
+            )
+        env, actions = evaluation_environment(cfg)
+    # The robot is the evaluation's choice, not the policy's: a policy trained on one plant
+    # may be evaluated on the other.
+    if args.plant is not None or args.compute_scale is not None:
+        env = env or EnvConfig()
+        if args.plant is not None:
+            env = replace(env, plant=args.plant)
+        if args.compute_scale is not None:
+            env = replace(env, compute_scale=args.compute_scale)
+    return env, actions
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -187,6 +200,30 @@ def _add_common(p: argparse.ArgumentParser) -> None:
         help="training config (YAML) whose action ranges and decision timing the policy "
         "expects (default: the config of the --policy's run directory, else the defaults)",
     )
+    p.add_argument(
+        "--plant",
+        choices=get_args(Plant),
+        default=None,
+        help="the robot: barn (the BARN benchmark's Jackal) or ideal (the planner's model, "
+        "as every result before the plant); default: env.plant's default, barn",
+    )
+    p.add_argument(
+        "--compute-scale",
+        type=_positive_float,
+        default=None,
+        help="factor on the barn plant's planning latency (default 1: the machine that "
+        "measured the latency model)",
+    )
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (v > 0 and v < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
 
 
 def _label(text: str) -> str:

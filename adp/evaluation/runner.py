@@ -173,10 +173,17 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
             plan.policy,
             policy_version,
             plan.label,
+            *plant_of(plan.env),
         )
         if key not in done:
             todo.append((w, s, seed))
     return todo, len(plan.tasks()) - len(todo)
+
+
+def plant_of(env: EnvConfig | None) -> tuple[str, float]:
+    """(plant, compute scale) that runs in `env` record (the scale is 1 on the ideal plant)."""
+    c = env or EnvConfig()
+    return c.plant, float(c.compute_scale) if c.plant == "barn" else 1.0
 
 
 def _policy_version(plan: EvalPlan) -> int | None:

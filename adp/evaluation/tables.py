@@ -216,6 +216,7 @@ def build_table(
     if kind == "hard50" and world_ids is None:
         raise ResultsError("the hard50 table needs world ids (the hard50 split or --ids)")
     records = drop_duplicates(records)
+    robot = robot_note(records)
     if world_ids is not None:
         records = _restrict_worlds(records, world_ids, world_ids_source)
 
@@ -252,6 +253,7 @@ def build_table(
         notes.append(f"{MISSING_MD} marks a method without runs at that speed.")
     if world_ids is not None:
         notes.append(f"Worlds: {_plural(len(set(world_ids)), 'id')} from {world_ids_source}.")
+    notes.append(robot)
 
     if kind == "main":
         caption = (
@@ -266,6 +268,26 @@ def build_table(
     else:
         caption = "Ablation Studies on ADP Performance"
     return replace(table, caption=caption, panels=panels, notes=tuple(notes))
+
+
+def robot_note(records: Sequence[RunRecord]) -> str:
+    """The note naming the one robot all `records` ran on; ResultsError if they ran on more
+    (a table compares methods on one robot: select one with ``adp export --plant``)."""
+    robots = sorted({(r.plant, r.compute_scale) for r in records})
+    if len(robots) > 1:
+        counts = {rb: sum((r.plant, r.compute_scale) == rb for r in records) for rb in robots}
+        listed = "; ".join(f"{p} (compute scale {c:g}): {counts[(p, c)]} runs" for p, c in robots)
+        raise ResultsError(
+            f"the records ran on {len(robots)} robots ({listed}); a table shows one: pick it "
+            "with --plant (and --compute-scale)"
+        )
+    plant, scale = robots[0]
+    if plant == "ideal":
+        return "Robot: the ideal plant (commands imposed exactly, true pose, no latency)."
+    return (
+        "Robot: the barn plant (tyre friction, odometry, planning latency at compute scale "
+        f"{scale:g})."
+    )
 
 
 def _restrict_worlds(

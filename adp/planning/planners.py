@@ -46,6 +46,34 @@ class Counters:
     """Time of the scan-grid build this plan did (0 if a prebuilt grid was passed)."""
 
 
+@dataclass
+class Work:
+    """Work a planner has done since it was made: the sums of its plans' counters.  The
+    barn plant's planning latency is a model of these (adp.sim.latency)."""
+
+    plans: int = 0
+    samples: int = 0
+    rollout_steps: int = 0
+    collision_checks: int = 0
+    grid_builds: int = 0
+    ns: int = 0
+    """Wall time of the core's plans and grid builds (ns)."""
+
+    def copy(self) -> Work:
+        return replace(self)
+
+    def minus(self, earlier: Work) -> Work:
+        """The work done since `earlier` (a copy taken then)."""
+        return Work(
+            self.plans - earlier.plans,
+            self.samples - earlier.samples,
+            self.rollout_steps - earlier.rollout_steps,
+            self.collision_checks - earlier.collision_checks,
+            self.grid_builds - earlier.grid_builds,
+            self.ns - earlier.ns,
+        )
+
+
 @dataclass(frozen=True)
 class PlanResult:
     """The outcome of one plan."""
@@ -100,6 +128,8 @@ class Planner:
         self.core = _core.Planner(self.kind, self.config.core_dict(), _seed(seed))
         self._grid: ScanGrid | None = None  # built lazily when plan() gets a Scan
         self._last_noise_shape: tuple[int, int, int] | None = None
+        self.work = Work()
+        """What every plan so far has done (never reset: take differences)."""
 
     @property
     def max_speed(self) -> float:
@@ -198,6 +228,13 @@ class Planner:
         build_ns = grid.build_ns if own else 0  # the build and the plan's extension of it
         rows, cols = self.core.noise_shape(N)
         self._last_noise_shape = (ns_, rows, cols) if rows else None
+        wk = self.work
+        wk.plans += 1
+        wk.samples += ns_
+        wk.rollout_steps += steps
+        wk.collision_checks += checks
+        wk.grid_builds += 1 if own else 0
+        wk.ns += t + build_ns
         return PlanResult(
             v=v,
             w=w,

@@ -25,9 +25,10 @@ import numpy as np
 from adp import _core
 from adp.evaluation.score import run_score
 from adp.planning.global_planner import MapSettings, OccupancyMap
-from adp.planning.planners import Planner, PlanResult
+from adp.planning.planners import Planner, PlanResult, Work
 from adp.planning.scan import Scan
 from adp.sim import jackal, laser
+from adp.sim.latency import Latency
 from adp.sim.simulation import Simulation
 from adp.worlds import geometry
 
@@ -282,9 +283,13 @@ class Navigator:
         prev_cmd: tuple[float, float],
         dts: np.ndarray,
         t: float,
+        scan_pose: tuple[float, float, float] | None = None,
     ) -> tuple[float, float, PlanResult, np.ndarray]:
-        """One cycle: observe, then the local controller's command; also returns the local goal."""
-        self.observe(ranges, pose, t)
+        """One cycle: observe, then the local controller's command; also returns the local goal.
+
+        `pose` is where the robot is now, `scan_pose` where it was when the laser took
+        `ranges` (default: the same); the map takes the scan at scan_pose."""
+        self.observe(ranges, pose if scan_pose is None else scan_pose, t)
         self.reach = self.settings.max_speed * float(np.sum(dts))
         lg = self.local_goal((pose[0], pose[1]))
         s = Situation(
@@ -340,6 +345,13 @@ class CycleInfo:
     planner_ns: int
     """Wall time of the local controller call, scan-grid build included."""
     scan: np.ndarray
+    work: Work = field(default_factory=Work)
+    """What the planner core did in this cycle (its counters)."""
+    latency: float = 0.0
+    """Simulated seconds from the cycle's start to its command reaching the controller (the
+    planning latency; 0 on the ideal plant)."""
+    scan_age: float = 0.0
+    """Age (s) of the scan planned on, at the cycle's start (0 on the ideal plant)."""
 
 
 class Episode:
@@ -350,8 +362,13 @@ class Episode:
         sim: Simulation,
         controller: Controller,
         settings: NavSettings | None = None,
+        latency: Latency | None = None,
     ) -> None:
         self.sim = sim
+        if sim.plant is not None and latency is None:
+            latency = Latency(controller.planner.kind)
+        self.latency = latency if sim.plant is not None else None
+        """The planning latency (barn plant only: the ideal plant plans in no time)."""
         self.settings = settings or NavSettings()
         self.navigator = Navigator(controller, self.settings)
         self.outcome = Outcome()
@@ -365,6 +382,10 @@ class Episode:
         self.scan = np.full(laser.N_BEAMS, laser.RANGE_MAX)
         self._t0 = 0.0
         self._tick = 0
+        self.latency_total = 0.0
+        self.latency_max = 0.0
+        self.overruns = 0
+        """Cycles whose latency exceeded the planner period (the next cycle waited)."""
 
     def configure(self, settings: NavSettings) -> None:
         """Use `settings` from the next ``reset`` on (another maximum speed, say)."""
@@ -379,6 +400,8 @@ class Episode:
         self.clock_start = None
         self.prev_cmd = (0.0, 0.0)
         self.planner_ns_total = self.planner_ns_max = self.cycles = 0
+        self.latency_total = self.latency_max = 0.0
+        self.overruns = 0
         self.last = None
         self._t0 = self.sim.sim_time
         self._tick = 0
@@ -399,12 +422,17 @@ class Episode:
         an observation shows, so each cycle draws exactly one scan."""
         if self.outcome.done:
             raise RuntimeError(f"episode is over ({self.outcome.label}); call reset()")
+        if self.latency is not None:
+            return self._cycle_real_time(dts, self.latency)
         pose = self.sim.pose()
         ranges = self.scan
         state = self.sim.velocity()
+        planner = self.navigator.controller.planner
+        before = planner.work.copy()
         t0 = time.perf_counter_ns()
         v, w, result, lg = self.navigator.command(ranges, pose, state, self.prev_cmd, dts, self.t)
         ns = time.perf_counter_ns() - t0
+        work = planner.work.minus(before)
         self.sim.command(v, w)
         self.prev_cmd = (v, w)
         # Advance to the next planner tick on the simulation's own clock.  When the physics
@@ -420,8 +448,56 @@ class Episode:
         self.planner_ns_max = max(self.planner_ns_max, ns)
         self._rules()
         self.scan = self.sim.scan()
-        self.last = CycleInfo(pose, (v, w), lg, result, ns, ranges)
+        self.last = CycleInfo(pose, (v, w), lg, result, ns, ranges, work=work)
         return self.last
+
+    def _cycle_real_time(self, dts: np.ndarray, latency: Latency) -> CycleInfo:
+        """A cycle on the barn plant: the stack plans on the laser's latest scan and its own
+        estimate of the pose; simulated time runs on while it computes, so the command
+        reaches the controller `latency` s after the cycle began; a cycle that overruns the
+        planner period delays the next one (to the first physics step after its command), and
+        the period restarts from there, as a ROS rate loop that missed its deadline does."""
+        sim = self.sim
+        start = sim.pose()
+        pose, state = sim.estimate()
+        ranges = self.scan
+        age, scan_pose = sim.scan_estimate()
+        planner = self.navigator.controller.planner
+        before = planner.work.copy()
+        t0 = time.perf_counter_ns()
+        v, w, result, lg = self.navigator.command(
+            ranges, pose, state, self.prev_cmd, dts, self.t, scan_pose=scan_pose
+        )
+        ns = time.perf_counter_ns() - t0
+        work = planner.work.minus(before)
+        lat = latency.seconds(work)
+        sim.command(v, w, delay=lat)
+        self.prev_cmd = (v, w)
+        period = self.settings.cycle
+        self._tick += 1
+        due = self._t0 + self._tick * period - sim.sim_time
+        if lat > period:
+            self.overruns += 1
+            steps = math.ceil(lat * sim.physics_hz - 1e-9)
+            due = steps / sim.physics_hz
+            self._t0, self._tick = sim.sim_time + due, 0
+        sim.step(max(due, 0.5 / sim.physics_hz))
+        self.cycles += 1
+        self.planner_ns_total += ns
+        self.planner_ns_max = max(self.planner_ns_max, ns)
+        self.latency_total += lat
+        self.latency_max = max(self.latency_max, lat)
+        self._rules()
+        self.scan = sim.scan()
+        self.last = CycleInfo(
+            start, (v, w), lg, result, ns, ranges, work=work, latency=lat, scan_age=age
+        )
+        return self.last
+
+    @property
+    def latency_mean(self) -> float:
+        """Mean planning latency (s) per cycle so far."""
+        return self.latency_total / max(1, self.cycles)
 
     def _rules(self) -> None:
         x, y, _ = self.sim.pose()

@@ -6,12 +6,21 @@ the robot back.  Physics runs at `physics_hz` (default 60 Hz, three steps per 20
 cycle, with 10 solver iterations; tracking is the same at 50-240 Hz, see tests/test_sim_drive.py
 and README "Simulation"); `step(seconds)` advances a whole number of physics steps.  Wall time is split into `physics_ns` (drive, stepSimulation, contact checks) and
 `laser_ns` (scans) so benchmarks can attribute it.
+
+The plant (adp.sim.plant) says how the chassis answers the drive.  ``ideal``: the drive's
+rate-limited twist is imposed on the chassis, a command acts at once, and the robot's own
+estimate is the truth.  ``barn``: the C core integrates the BARN Jackal's controller and tyres
+at 1 ms inside each physics step and pybullet moves the body by the displacement that gives;
+a command may arrive later (``command(v, w, delay)``, the planning latency), the laser takes
+its scans at its own 50 Hz on the simulation clock (``scan()`` returns the latest one), and
+``estimate()`` is the odometry (adp.sim.odometry), not the truth.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 
@@ -20,18 +29,40 @@ from adp.sim import contacts, jackal, world
 from adp.sim.bullet import pybullet as p
 from adp.sim.drive import DiffDrive
 from adp.sim.laser import Laser
+from adp.sim.odometry import Odometry, OdometryParams
+from adp.sim.plant import BarnPlant, BarnPlantParams, checked_plant
 from adp.worlds import geometry
 
 START_PERTURB_XY = 0.05
 """Half-width (m) of the uniform perturbation of the start position when `perturb` is set."""
 START_PERTURB_YAW = 0.05
 """Half-width (rad) of the uniform perturbation of the start heading when `perturb` is set."""
+LASER_HZ = 50.0
+"""Scan rate of the laser on the barn plant (Hokuyo UST-10 as simulated)."""
+_HISTORY = 8
+"""Physics-step poses kept for the scan's pose between steps (a scan is at most 20 ms old)."""
+
+
+def _compose(
+    dx: float, dy: float, th: float, ax: float, ay: float, ath: float
+) -> tuple[float, float, float]:
+    """Displacement (dx, dy, th) followed by (ax, ay, ath), given in the frame reached."""
+    c, s = math.cos(th), math.sin(th)
+    return dx + c * ax - s * ay, dy + s * ax + c * ay, th + ath
 
 
 class Simulation:
     """pybullet world + Jackal + laser behind a small API; see the module docstring."""
 
-    def __init__(self, physics_hz: float = 60.0, solver_iterations: int = 10) -> None:
+    def __init__(
+        self,
+        physics_hz: float = 60.0,
+        solver_iterations: int = 10,
+        plant: str = "ideal",
+        plant_params: BarnPlantParams | None = None,
+        odometry: OdometryParams | None = None,
+    ) -> None:
+        self.plant_name = checked_plant(plant, "Simulation plant")
         if not (math.isfinite(physics_hz) and 10.0 <= physics_hz <= 2000.0):
             raise ConfigError(f"physics_hz must be in [10, 2000], got {physics_hz!r}")
         if not (isinstance(solver_iterations, int) and 1 <= solver_iterations <= 1000):
@@ -69,6 +100,17 @@ class Simulation:
         """pose() until the robot next moves (step, reset): it is read several times a cycle."""
         self._wheel_targets: tuple[float, float] | None = None
         """The wheel speeds last sent to the motors of this robot body (None: nothing yet)."""
+        self.plant = BarnPlant(plant_params) if self.plant_name == "barn" else None
+        self.odometry = Odometry(odometry) if self.plant is not None else None
+        self._pending: list[tuple[float, float, float]] = []
+        """Commands in flight on the barn plant: (simulated time it arrives, v, w)."""
+        self._history: deque[tuple[float, float, float, float, tuple[float, float, float]]] = deque(
+            maxlen=_HISTORY
+        )
+        """(time, x, y, yaw, estimated pose) after each physics step (barn plant)."""
+        self._scan: tuple[float, np.ndarray, tuple[float, float, float]] | None = None
+        self.max_slip = 0.0
+        """Largest tyre slip speed (m/s) since reset (barn plant)."""
 
     # --- world and episode -------------------------------------------------------------------
     def load_world(self, grid: np.ndarray) -> None:
@@ -113,12 +155,34 @@ class Simulation:
         self.drive.reset()
         self.collided = False
         self.sim_time = 0.0
+        if self.plant is not None and self.odometry is not None:
+            self.plant.reset()
+            self.odometry.reset((x, y, yaw), seed)
+            self._pending = []
+            self._history.clear()
+            self._history.append((0.0, x, y, yaw, self.odometry.pose()))
+            self._scan = None
+            self.max_slip = 0.0
         return (float(x), float(y), float(yaw))
 
     # --- acting and sensing ------------------------------------------------------------------
-    def command(self, v: float, w: float) -> None:
-        """Command linear v (m/s) and angular w (rad/s); held for 0.25 s of simulated time."""
-        self.drive.command(v, w)
+    def command(self, v: float, w: float, delay: float = 0.0) -> None:
+        """Command linear v (m/s) and angular w (rad/s); held for 0.25 s of simulated time.
+
+        On the barn plant the command reaches the controller `delay` s of simulated time from
+        now (the planning latency); the ideal plant takes it at once and has no latency.
+        """
+        if self.plant is None:
+            if delay != 0.0:
+                raise ValueError(f"the ideal plant takes commands at once, got delay {delay!r}")
+            self.drive.command(v, w)
+            return
+        if not (math.isfinite(v) and math.isfinite(w)):
+            raise ValueError(f"command (v, w) must be finite, got ({v!r}, {w!r})")
+        if not (math.isfinite(delay) and delay >= 0.0):
+            raise ValueError(f"command delay must be finite and >= 0, got {delay!r}")
+        self._pending.append((self.sim_time + delay, float(v), float(w)))
+        self._pending.sort(key=lambda c: c[0])
 
     def step(self, seconds: float) -> int:
         """Advance round(seconds * physics_hz) physics steps (at least one); return that count."""
@@ -126,6 +190,8 @@ class Simulation:
         if not (math.isfinite(seconds) and seconds > 0.0):
             raise ValueError(f"step seconds must be finite and > 0, got {seconds!r}")
         n = max(1, int(round(seconds * self.physics_hz)))
+        if self.plant is not None:
+            return self._step_barn(n)
         c, r, g = self.client, self.robot, self.ground
         self._pose = None  # until the steps are done
         # obstacles far from the base: no contact list to read (see adp.sim.contacts)
@@ -155,6 +221,76 @@ class Simulation:
         self.sim_time += n * self.dt
         return n
 
+    def _step_barn(self, n: int) -> int:
+        """n physics steps of the barn plant: the core integrates controller and tyres over
+        each step (with any command that arrives within it), pybullet moves the body by that
+        displacement, the odometry integrates, contacts are checked as on the ideal plant."""
+        plant, odo = self.plant, self.odometry
+        assert plant is not None and odo is not None
+        c, r, g = self.client, self.robot, self.ground
+        clear = self.laser.index.clear if self.laser is not None else None
+        self._pose = None
+        t0 = time.perf_counter_ns()
+        pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+        t = self.sim_time
+        for _ in range(n):
+            yaw = p.getEulerFromQuaternion(orn)[2]
+            dx, dy, dyaw = self._advance_plant(t, self.dt)
+            cy, sy = math.cos(yaw), math.sin(yaw)
+            (_, _, vz), _ = p.getBaseVelocity(r, physicsClientId=c)
+            p.resetBaseVelocity(
+                r,
+                [(cy * dx - sy * dy) / self.dt, (sy * dx + cy * dy) / self.dt, vz],
+                [0.0, 0.0, dyaw / self.dt],
+                physicsClientId=c,
+            )
+            x, y = pos[0], pos[1]
+            p.stepSimulation(physicsClientId=c)
+            pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+            if (
+                not self.collided
+                and (clear is None or not clear(x, y, contacts.SCREEN_RADIUS))
+                and contacts.touching(c, r, g)
+            ):
+                self.collided = True
+            wv, ww = plant.wheel_twist()
+            yaw = p.getEulerFromQuaternion(orn)[2]
+            odo.update(self.dt, wv, ww, float(plant.state[2]), yaw)
+            t += self.dt
+            self._history.append((t, pos[0], pos[1], yaw, odo.pose()))
+        self._pose = (pos[0], pos[1], yaw)
+        self.physics_ns += time.perf_counter_ns() - t0
+        self.physics_steps += n
+        self.sim_time += n * self.dt
+        return n
+
+    def _advance_plant(self, t: float, dt: float) -> tuple[float, float, float]:
+        """The plant over [t, t + dt], split where pending commands arrive (a later command
+        arriving at the same instant supersedes an earlier one); returns the displacement in
+        the chassis frame at t."""
+        plant = self.plant
+        assert plant is not None
+        arriving: list[tuple[float, float, float]] = []
+        while self._pending and self._pending[0][0] < t + dt - 1e-12:
+            at, v, w = self._pending.pop(0)
+            at = max(at - t, 0.0)
+            if arriving and at - arriving[-1][0] <= 1e-12:
+                arriving.pop()
+            arriving.append((at, v, w))
+        dx = dy = th = 0.0
+        done = 0.0
+        if not arriving or arriving[0][0] > 1e-12:
+            end = arriving[0][0] if arriving else dt
+            dx, dy, th = plant.advance(end)
+            self.max_slip = max(self.max_slip, plant.max_slip)
+            done = end
+        for i, (_at, v, w) in enumerate(arriving):
+            end = arriving[i + 1][0] if i + 1 < len(arriving) else dt
+            dx, dy, th = _compose(dx, dy, th, *plant.advance(end - done, (v, w), 0.0))
+            self.max_slip = max(self.max_slip, plant.max_slip)
+            done = end
+        return dx, dy, th
+
     def pose(self) -> tuple[float, float, float]:
         """(x, y, yaw) of the base centre in the world frame."""
         self._check_open()
@@ -166,9 +302,19 @@ class Simulation:
     def velocity(self) -> tuple[float, float]:
         """Measured (v, w): base velocity along the heading (m/s) and yaw rate (rad/s)."""
         self._check_open()
+        if self.plant is not None:
+            vx, _, wz = self.plant.base_velocity()
+            return (vx, wz)
         lin, ang = p.getBaseVelocity(self.robot, physicsClientId=self.client)
         yaw = self.pose()[2]
         return (lin[0] * math.cos(yaw) + lin[1] * math.sin(yaw), ang[2])
+
+    def estimate(self) -> tuple[tuple[float, float, float], tuple[float, float]]:
+        """What the robot believes: its pose (x, y, yaw) and twist (v, w).  The odometry on
+        the barn plant; the truth on the ideal one."""
+        if self.odometry is not None:
+            return self.odometry.pose(), self.odometry.twist()
+        return self.pose(), self.velocity()
 
     def laser_origin(self) -> tuple[float, float, float]:
         """(x, y, heading) of the laser in the world frame."""
@@ -184,11 +330,63 @@ class Simulation:
         self._check_open()
         if self.laser is None:
             raise RuntimeError("scan() before load_world()")
+        if self.plant is not None:
+            return self._latest_scan()[1]
         t0 = time.perf_counter_ns()
         x, y, h = self.laser_origin()
         out = self.laser.scan(x, y, h, self.rng)
         self.laser_ns += time.perf_counter_ns() - t0
         return out
+
+    def scan_estimate(self) -> tuple[float, tuple[float, float, float]]:
+        """(age in s, estimated pose) of the scan that scan() returns: where the robot believed
+        it was when the laser took it (the truth and age 0 on the ideal plant)."""
+        if self.plant is None:
+            return 0.0, self.pose()
+        ts, _, est = self._latest_scan()
+        return self.sim_time - ts, est
+
+    def _latest_scan(self) -> tuple[float, np.ndarray, tuple[float, float, float]]:
+        """The laser's latest scan on the barn plant: taken at its last 50 Hz tick, from the
+        pose the robot had then (interpolated between physics steps); cast once per tick."""
+        assert self.laser is not None
+        ts = math.floor(self.sim_time * LASER_HZ + 1e-6) / LASER_HZ
+        if self._scan is None or self._scan[0] != ts:
+            t0 = time.perf_counter_ns()
+            x, y, h, est = self._at(ts)
+            off = jackal.LASER_OFFSET_X
+            ranges = self.laser.scan(x + off * math.cos(h), y + off * math.sin(h), h, self.rng)
+            self._scan = (ts, ranges, est)
+            self.laser_ns += time.perf_counter_ns() - t0
+        return self._scan
+
+    def _at(self, t: float) -> tuple[float, float, float, tuple[float, float, float]]:
+        """True pose and estimate at time t within the kept history (linear in between)."""
+        h = self._history
+        if not h or t < h[0][0] - 1e-9:
+            raise RuntimeError(
+                f"no pose kept for t = {t!r} (history from {h[0][0] if h else None})"
+            )
+        for i in range(len(h) - 1, -1, -1):
+            if h[i][0] <= t + 1e-9:
+                break
+        a = h[i]
+        if i == len(h) - 1 or a[0] >= t - 1e-9:
+            return a[1], a[2], a[3], a[4]
+        b = h[i + 1]
+        f = (t - a[0]) / (b[0] - a[0])
+
+        def lerp(
+            p: tuple[float, float, float], q: tuple[float, float, float]
+        ) -> tuple[float, float, float]:
+            return (
+                p[0] + f * (q[0] - p[0]),
+                p[1] + f * (q[1] - p[1]),
+                p[2] + f * math.remainder(q[2] - p[2], math.tau),
+            )
+
+        x, y, yaw = lerp((a[1], a[2], a[3]), (b[1], b[2], b[3]))
+        return x, y, yaw, lerp(a[4], b[4])
 
     def in_collision(self) -> bool:
         """True if the robot has touched anything but the ground in any physics step since reset()."""

@@ -10,6 +10,7 @@ run:
 env:
   planner: mppi
   action_mode: decremental
+  plant: ideal
   max_speed: 2.0
   decision_period: 0.25
   planner_rate: 20.0

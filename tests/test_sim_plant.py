@@ -1,0 +1,222 @@
+"""The barn plant against the physics that follows from the BARN Jackal's published numbers
+(adp.sim.plant; issue 14): traction-limited acceleration and braking, lateral grip, the
+skid-steer's turn in place and the 1.5 multiplier, heading independence, the command timeout,
+the planning latency, and the odometry's error where the tyres slip."""
+
+from __future__ import annotations
+
+import math
+import typing
+
+import numpy as np
+import pytest
+
+from adp import _core
+from adp.config.schema import Plant
+from adp.sim.odometry import OdometryParams
+from adp.sim.plant import PLANTS, BarnPlant, BarnPlantParams, checked_plant
+from adp.sim.simulation import Simulation
+
+MU_G = 0.5 * 9.81
+DT = 1.0 / 60.0
+OPEN = (-2.25, 11.0)
+"""A start with open ground all round on a grid of side walls only (they end at y = 9.6)."""
+
+
+@pytest.fixture(scope="module")
+def sim() -> typing.Iterator[Simulation]:
+    s = Simulation(plant="barn")
+    grid = np.zeros((30, 30), dtype=np.int64)
+    grid[0] = grid[-1] = 1  # the side walls, which end at y = 9.6
+    s.load_world(grid)
+    yield s
+    s.close()
+
+
+def drive(s: Simulation, v: float, w: float, seconds: float) -> None:
+    """Hold (v, w) for `seconds`, re-sent every 0.05 s as a planner would."""
+    steps = int(round(seconds / DT))
+    for i in range(steps):
+        if i % 3 == 0:
+            s.command(v, w)
+        s.step(DT)
+
+
+def test_plant_names_match_the_config_and_are_checked() -> None:
+    assert PLANTS == typing.get_args(Plant) == ("barn", "ideal")
+    with pytest.raises(ValueError, match="'bar' is not a plant; valid: barn, ideal"):
+        checked_plant("bar", "env.plant")
+    with pytest.raises(ValueError, match="valid: barn, ideal"):
+        Simulation(plant="real")
+    bad = BarnPlantParams().vector()
+    bad[2] = -0.5  # mu
+    with pytest.raises(ValueError, match=r"params\[2\] = -0.5"):
+        _core.plant_check(bad)
+    state, out = np.zeros(_core.PLANT_NSTATE), np.zeros(4)
+    state[0] = math.nan
+    with pytest.raises(ValueError, match="state"):
+        _core.plant_advance(BarnPlantParams().vector(), state, 0.01, -1.0, 0.0, 0.0, out)
+
+
+def test_acceleration_is_traction_limited(sim: Simulation) -> None:
+    """0 -> 2 m/s takes at least 2 / (mu g) = 0.41 s although the controller ramps the wheels
+    at 20 m/s^2 (0.1 s): the tyres pass at most mu g."""
+    sim.reset(pose=(*OPEN, 1.0), seed=0)
+    t, reached = 0.0, None
+    while t < 1.0:
+        drive(sim, 2.0, 0.0, DT)
+        t += DT
+        if reached is None and sim.velocity()[0] >= 2.0 - 1e-6:
+            reached = t
+    assert reached is not None
+    assert 2.0 / MU_G - 1e-9 <= reached <= 2.0 / MU_G + 2 * DT
+    # the wheels were there at once: the controller's limit shapes only the wheel command
+    assert sim.plant is not None and sim.plant.wheel_twist()[0] == pytest.approx(2.0)
+
+
+def test_braking_distance_is_v_squared_over_two_mu_g(sim: Simulation) -> None:
+    sim.reset(pose=(*OPEN, -0.4), seed=0)
+    drive(sim, 2.0, 0.0, 1.0)
+    assert sim.velocity()[0] == pytest.approx(2.0, abs=1e-6)
+    x0, y0, _ = sim.pose()
+    drive(sim, 0.0, 0.0, 1.0)
+    x1, y1, _ = sim.pose()
+    expected = 2.0**2 / (2.0 * MU_G)  # 0.408 m
+    assert sim.velocity()[0] == pytest.approx(0.0, abs=1e-6)
+    assert expected <= math.hypot(x1 - x0, y1 - y0) <= 1.05 * expected
+
+
+def test_a_fast_tight_arc_slips_outward(sim: Simulation) -> None:
+    """2 m/s at 4 rad/s needs 8 m/s^2 of centripetal acceleration, more than mu g: the
+    chassis slides outward (its velocity points away from the turn) and slows, and the
+    acceleration it gets is at most mu g."""
+    sim.reset(pose=(*OPEN, 0.0), seed=0)
+    drive(sim, 2.0, 4.0, 2.0)
+    assert sim.plant is not None
+    vx, vy, wz = sim.plant.base_velocity()
+    speed = math.hypot(vx, vy)
+    assert speed * wz <= MU_G * 1.01
+    assert vy < -0.2  # outward: the turn is to the left (+y)
+    assert speed < 0.9 * 2.0 and wz < 4.0  # not the commanded arc
+
+
+def test_turning_in_place_follows_the_command_through_the_multiplier() -> None:
+    """With Coulomb friction, contacts at (+-a, +-b) about the centre of mass and wheels at
+    +-w * 1.5 * b, the steady yaw rate is 1.5 b^2 / (a^2 + b^2) w: 1.009 w for the Jackal's
+    geometry, and 0.67 w without the multiplier.  The published centre of mass, 12 mm ahead
+    of the base, makes it 1.03 w, turning about a point ahead of the base."""
+    a, b = 0.131, 0.37559 / 2
+    for mult in (1.5, 1.0):
+        plant = BarnPlant(BarnPlantParams(com_x=0.0, wheel_separation_multiplier=mult))
+        for _ in range(120):
+            plant.advance(DT, (0.0, 2.0))
+        assert plant.base_velocity()[2] == pytest.approx(
+            2.0 * mult * b * b / (a * a + b * b), rel=1e-6
+        )
+    plant = BarnPlant()
+    for _ in range(120):
+        plant.advance(DT, (0.0, 2.0))
+    vx, vy, wz = plant.base_velocity()
+    assert wz / 2.0 == pytest.approx(1.034, abs=0.01)
+    assert -vy / wz > 0.0  # the point that stands still is ahead of the base
+
+
+def test_responses_do_not_depend_on_the_heading(sim: Simulation) -> None:
+    tracks = []
+    for yaw in (0.0, 1.0, 2.5, -2.0):
+        sim.reset(pose=(*OPEN, yaw), seed=0)
+        drive(sim, 1.5, 0.0, 0.3)
+        drive(sim, 1.5, 3.0, 0.4)
+        drive(sim, 0.0, -2.0, 0.3)
+        assert sim.plant is not None
+        x, y, h = sim.pose()
+        c, s = math.cos(-yaw), math.sin(-yaw)
+        dx, dy = x - OPEN[0], y - OPEN[1]
+        tracks.append((c * dx - s * dy, s * dx + c * dy, math.remainder(h - yaw, math.tau)))
+        tracks.append(sim.plant.base_velocity())
+    for i in range(2, len(tracks), 2):
+        assert tracks[i] == pytest.approx(tracks[0], abs=1e-4)
+        assert tracks[i + 1] == pytest.approx(tracks[1], abs=1e-9)
+
+
+def test_a_stale_command_brakes_through_the_ramp(sim: Simulation) -> None:
+    sim.reset(pose=(*OPEN, 0.0), seed=0)
+    drive(sim, 1.0, 0.0, 0.6)
+    sim.command(1.0, 0.0)
+    assert sim.plant is not None
+    for _ in range(int(0.25 / DT)):
+        sim.step(DT)
+    assert sim.plant.wheel_twist()[0] == pytest.approx(1.0)  # 0.25 s: not yet timed out
+    for _ in range(3):
+        sim.step(DT)
+    v = sim.plant.wheel_twist()[0]
+    assert 0.0 < v < 1.0  # timed out: ramping down at 20 m/s^2, not stopped at once
+    sim.step(0.1)
+    assert sim.plant.wheel_twist()[0] == 0.0
+
+
+def test_a_command_reaches_the_controller_after_its_delay(sim: Simulation) -> None:
+    sim.reset(pose=(*OPEN, 0.0), seed=0)
+    assert sim.plant is not None
+    sim.command(1.0, 0.0, delay=0.0234)
+    sim.step(DT)  # to 0.0167 s: not yet there
+    assert sim.plant.wheel_twist()[0] == 0.0
+    sim.step(DT)  # to 0.0333 s: 0.0099 s of the 20 m/s^2 ramp
+    assert sim.plant.wheel_twist()[0] == pytest.approx(20.0 * (2 * DT - 0.0234), rel=1e-6)
+    # two commands within one step: each from its own instant
+    sim.command(0.0, 0.0, delay=0.004)
+    sim.command(0.5, 0.0, delay=0.012)
+    sim.step(DT)  # 1.0 until 2 DT + 0.004, then 0 until + 0.012, then 0.5: ramps of 20 m/s^2
+    ramp = 20.0 * (2 * DT - 0.0234) + 20.0 * 0.004 - 20.0 * 0.008 + 20.0 * (DT - 0.012)
+    assert sim.plant.wheel_twist()[0] == pytest.approx(ramp, rel=1e-6)
+    with pytest.raises(ValueError, match="delay"):
+        sim.command(1.0, 0.0, delay=-0.1)
+    ideal = Simulation()
+    with pytest.raises(ValueError, match="ideal plant takes commands at once"):
+        ideal.command(1.0, 0.0, delay=0.01)
+    ideal.close()
+
+
+def test_wheel_odometry_overreads_while_the_tyres_slip(sim: Simulation) -> None:
+    """From rest to 2 m/s the wheels reach 2 m/s in 0.1 s, the chassis in 2 / (mu g): the
+    wheels' distance runs ahead by the area between the two speed ramps, 2 (T - 0.05) - T
+    with T = 2 / (mu g), 0.31 m; braking gives most of it back."""
+    sim.reset(pose=(*OPEN, 0.3), seed=4)
+    t_full = 2.0 / MU_G
+    drive(sim, 2.0, 0.0, round(t_full / DT) * DT)
+    (ex, ey, _), _ = sim.estimate()
+    x, y, _ = sim.pose()
+    truth = math.hypot(x - OPEN[0], y - OPEN[1])
+    est = math.hypot(ex - OPEN[0], ey - OPEN[1])
+    assert est - truth == pytest.approx(2.0 * (t_full - 0.05) - t_full, abs=0.03)
+    drive(sim, 2.0, 0.0, 0.5)
+    drive(sim, 0.0, 0.0, 1.0)
+    (ex, ey, eyaw), (ev, _ew) = sim.estimate()
+    x, y, yaw = sim.pose()
+    assert math.hypot(ex - x, ey - y) < 0.03
+    assert abs(math.remainder(eyaw - yaw, math.tau)) < 0.03  # the IMU's heading holds it
+    assert ev == 0.0  # the wheels stand still, and Gazebo's encoders are exact
+
+
+def test_odometry_fusion_weights() -> None:
+    p = OdometryParams()
+    assert p.gyro_weight() == pytest.approx(0.03 / (0.03 + 0.005**2))
+    dt = 1.0 / 50.0
+    k = p.heading_gain(dt)
+    q, r = p.heading_process_noise * dt, p.heading_sigma**2
+    prior = k * r / (1.0 - k)  # k = P- / (P- + r)
+    assert prior == pytest.approx((1.0 - k) * prior + q, rel=1e-9)  # the fixed point
+    with pytest.raises(ValueError, match="gyro_sigma"):
+        OdometryParams(gyro_sigma=-1.0)
+
+
+def test_the_barn_scan_is_the_laser_s_last_tick(sim: Simulation) -> None:
+    sim.reset(pose=(*OPEN, 0.0), seed=0)
+    drive(sim, 1.0, 0.0, 0.5)
+    sim.step(DT)  # 0.5167 s: the last 50 Hz tick was at 0.50 s
+    age, (ex, ey, _) = sim.scan_estimate()
+    assert age == pytest.approx(sim.sim_time - 0.5, abs=1e-9)
+    first = sim.scan()
+    assert sim.scan() is first  # one cast per tick
+    sim.step(DT)  # 0.5333 s: the tick at 0.52 s
+    assert sim.scan() is not first
