@@ -74,7 +74,7 @@ def collect(kind: str, wdir: Path, worlds: list[int], cycles: int, seed: int) ->
                 for _ in range(env.cycles_per_decision):
                     info = env.episode.cycle(choice.dts)
                     w = info.work
-                    rows.append([*(getattr(w, c) for c in COLUMNS), w.ns / 1e3])
+                    rows.append([*(getattr(w, c) for c in COLUMNS), (w.ns + w.grid_ns) / 1e3])
                     if env.episode.outcome.done:
                         done = True
                         break

@@ -1,11 +1,13 @@
-"""Whole-episode speed of the closed loop on one core (issue 3).
+"""Whole-episode speed of the closed loop on one core (issues 3 and 14), on both plants.
 
 Runs MPPI-DDP (the MPPI planner on the DDP schedule T = 2, N = 20, p = 1.7, the decremental
 mode's constant initial action) at 1.5 m/s over 20 official BARN worlds spread over the index
 range, five passes over them (the headline is the median pass, which a busy moment of a shared
 machine moves less than the total; the parts add up all), through
 ``adp.evaluation.episode.run_episode`` (the code path of ``adp eval``), and
-reports the real-time factor (simulated seconds per wall second) with the wall time split into:
+on the ideal and on the barn plant side by side (each pass runs the worlds on one, then on the
+other; their ratio is taken pass by pass), and reports for each the real-time factor
+(simulated seconds per wall second) with the wall time split into:
 
 - physics: drive, stepSimulation and contact checks (``Simulation.timers()``);
 - laser: the 720-beam scans (C ray caster plus noise);
@@ -15,6 +17,9 @@ reports the real-time factor (simulated seconds per wall second) with the wall t
 - policy: 0 for a fixed schedule; the cost an ADP policy would add is measured on the same
   observations (the initial actor's forward pass, once per decision) and reported apart;
 - rest: everything else (observation building, rules, Python glue).
+
+On the barn plant it also reports the planning latency per cycle and the odometry's error at
+the end of each episode (drift of the estimated position, heading error, distance travelled).
 
 Wall time counts waiting for the core when the machine is busy; the real-time factor on
 process CPU time is printed next to it (and the load averages are stored).
@@ -32,6 +37,7 @@ from one_core import pin_one_core  # first: one thread in numpy and torch
 # isort: split
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -82,25 +88,6 @@ def spread_ids(ids: list[int], count: int) -> list[int]:
     return [ids[int(round(i))] for i in np.linspace(0, len(ids) - 1, count)]
 
 
-class PlanCounters:
-    """Wraps a planner's plan() to add up the core's own counters (grid build, plan)."""
-
-    def __init__(self, planner: Any) -> None:
-        self.grid_ns = 0
-        self.core_ns = 0
-        self.plans = 0
-        inner = planner.plan
-
-        def plan(*args: Any, **kw: Any) -> Any:
-            r = inner(*args, **kw)
-            self.grid_ns += r.counters.grid_build_ns
-            self.core_ns += r.counters.ns
-            self.plans += 1
-            return r
-
-        planner.plan = plan
-
-
 def floor_ms_per_sim_s(env: Any, hz: float, steps: int) -> float:
     """Bare stepSimulation at `hz` with the robot in the loaded world (ms per simulated s)."""
     c = env.sim.client
@@ -117,6 +104,9 @@ def floor_ms_per_sim_s(env: Any, hz: float, steps: int) -> float:
     return wall / (steps / hz)
 
 
+PLANTS = ("ideal", "barn")
+
+
 def run(
     worlds_dir: Path,
     ids: list[int],
@@ -124,13 +114,16 @@ def run(
     physics_hz: float | None = None,
     repeats: int = 1,
 ) -> dict[str, Any]:
+    """Both plants side by side: every pass runs the worlds on one plant, then on the other
+    (each plant its own environment), so that a busy moment of the machine meets both."""
     method = get_method(METHOD)
-    env_cfg = EnvConfig() if physics_hz is None else replace(EnvConfig(), physics_rate=physics_hz)
-    env = make_env(method, worlds_dir, SPEED, env_cfg)
+    base = EnvConfig() if physics_hz is None else replace(EnvConfig(), physics_rate=physics_hz)
+    envs = {pl: make_env(method, worlds_dir, SPEED, replace(base, plant=pl)) for pl in PLANTS}
     try:
-        const = constant_policy(env.mapping.initial_action())
-        obs_dim = int(np.prod(env.observation_space.shape or (0,)))
-        actor = initial_actor_policy(env.mapping, obs_dim)
+        first = envs[PLANTS[0]]
+        const = constant_policy(first.mapping.initial_action())
+        obs_dim = int(np.prod(first.observation_space.shape or (0,)))
+        actor = initial_actor_policy(first.mapping, obs_dim)
         policy_ns: list[int] = []
 
         def fn(obs: np.ndarray) -> np.ndarray:
@@ -141,74 +134,103 @@ def run(
             return const(obs)
 
         source = PolicySource(fn)
-        counters = PlanCounters(env.controller.planner)
         settle_heap()  # as an eval worker does once its environment is built
-        nav = env.episode.navigator
-        episodes = []
-        for repeat, wid in ((r, w) for r in range(repeats) for w in ids):
-            t0s = env.sim.timers()
-            g0, c0, n0 = counters.grid_ns, counters.core_ns, len(policy_ns)
-            p0 = sum(policy_ns)
-            wall0 = time.perf_counter_ns()
-            cpu0 = time.process_time_ns()
-            res = run_episode(
-                env, method, source, world_dir_name=worlds_dir.name, world_id=wid, seed=seed
-            )
-            wall = time.perf_counter_ns() - wall0
-            cpu = time.process_time_ns() - cpu0
-            t1s = env.sim.timers()
-            ep = env.episode
-            pol = sum(policy_ns) - p0
-            parts = {
-                "physics": t1s["physics_ns"] - t0s["physics_ns"],
-                "laser": t1s["laser_ns"] - t0s["laser_ns"],
-                "grid_build": counters.grid_ns - g0,
-                "plan_core": counters.core_ns - c0,
-                "mapping": nav.map_ns,
-                "astar": nav.replan_ns,
-            }
-            # Episode.planner_ns_total covers observe (map, A*) + local goal + controller call
-            parts["planner_py"] = ep.planner_ns_total - sum(
-                parts[k] for k in ("grid_build", "plan_core", "mapping", "astar")
-            )
-            parts["policy"] = 0  # a fixed schedule; the actor's measured cost is `adp_policy`
-            parts["rest"] = wall - pol - sum(parts.values())
-            sim_s = env.sim.sim_time
-            episodes.append(
-                {
-                    "repeat": repeat,
-                    "world_id": wid,
-                    "outcome": res.outcome,
-                    "sim_s": sim_s,
-                    "wall_s": (wall - pol) / 1e9,
-                    "cpu_s": (cpu - pol) / 1e9,
-                    "cycles": ep.cycles,
-                    "decisions": len(policy_ns) - n0,
-                    "rtf": sim_s / ((wall - pol) / 1e9),
-                    "ms": {k: v / 1e6 for k, v in parts.items()},
-                    "adp_policy_ms": pol / 1e6,
-                }
-            )
-            print(
-                f"  world {wid:3d}: {res.outcome:9s} sim {sim_s:6.1f} s  RTF {episodes[-1]['rtf']:5.1f}",
-                flush=True,
-            )
+        episodes: dict[str, list[dict[str, Any]]] = {pl: [] for pl in PLANTS}
+        for repeat in range(repeats):
+            for pl in PLANTS:
+                env = envs[pl]
+                for wid in ids:
+                    episodes[pl].append(
+                        _episode(env, method, source, worlds_dir, wid, seed, repeat, policy_ns)
+                    )
         floors = {
-            f"{int(hz)}hz": floor_ms_per_sim_s(env, hz, 500)
-            for hz in sorted({env.sim.physics_hz, 100.0})
+            f"{int(hz)}hz": floor_ms_per_sim_s(first, hz, 500)
+            for hz in sorted({first.sim.physics_hz, 100.0})
         }
         return {
             "episodes": episodes,
             "floor_ms_per_sim_s": floors,
-            "physics_hz": env.sim.physics_hz,
+            "physics_hz": first.sim.physics_hz,
             "policy_us_median": statistics.median(policy_ns) / 1e3 if policy_ns else 0.0,
         }
     finally:
-        env.close()
+        for env in envs.values():
+            env.close()
 
 
-def summarise(r: dict[str, Any]) -> dict[str, Any]:
-    eps = r["episodes"]
+def _episode(
+    env: Any,
+    method: Any,
+    source: PolicySource,
+    worlds_dir: Path,
+    wid: int,
+    seed: int,
+    repeat: int,
+    policy_ns: list[int],
+) -> dict[str, Any]:
+    planner = env.controller.planner
+    t0s = env.sim.timers()
+    w0 = planner.work.copy()
+    n0, p0 = len(policy_ns), sum(policy_ns)
+    wall0 = time.perf_counter_ns()
+    cpu0 = time.process_time_ns()
+    res = run_episode(env, method, source, world_dir_name=worlds_dir.name, world_id=wid, seed=seed)
+    wall = time.perf_counter_ns() - wall0
+    cpu = time.process_time_ns() - cpu0
+    t1s = env.sim.timers()
+    work = planner.work.minus(w0)
+    ep, nav = env.episode, env.episode.navigator
+    pol = sum(policy_ns) - p0
+    parts = {
+        "physics": t1s["physics_ns"] - t0s["physics_ns"],
+        "laser": t1s["laser_ns"] - t0s["laser_ns"],
+        "grid_build": work.grid_ns,
+        "plan_core": work.ns,
+        "mapping": nav.map_ns,
+        "astar": nav.replan_ns,
+    }
+    # Episode.planner_ns_total covers observe (map, A*) + local goal + controller call
+    parts["planner_py"] = ep.planner_ns_total - sum(
+        parts[k] for k in ("grid_build", "plan_core", "mapping", "astar")
+    )
+    parts["policy"] = 0  # a fixed schedule; the actor's measured cost is `adp_policy`
+    parts["rest"] = wall - pol - sum(parts.values())
+    sim_s = env.sim.sim_time
+    row: dict[str, Any] = {
+        "repeat": repeat,
+        "world_id": wid,
+        "outcome": res.outcome,
+        "time_s": res.record.time_s,
+        "sim_s": sim_s,
+        "wall_s": (wall - pol) / 1e9,
+        "cpu_s": (cpu - pol) / 1e9,
+        "cycles": ep.cycles,
+        "decisions": len(policy_ns) - n0,
+        "rtf": sim_s / ((wall - pol) / 1e9),
+        "ms": {k: v / 1e6 for k, v in parts.items()},
+        "adp_policy_ms": pol / 1e6,
+        "latency_ms_mean": 1e3 * ep.latency_mean,
+        "overruns": ep.overruns,
+    }
+    odo = env.sim.odometry
+    if odo is not None:  # the estimate's error at the end of the episode (barn plant)
+        (ex, ey, eyaw), _ = env.sim.estimate()
+        x, y, yaw = env.sim.pose()
+        row["odometry"] = {
+            "drift_m": math.hypot(ex - x, ey - y),
+            "heading_error_rad": abs(math.remainder(eyaw - yaw, math.tau)),
+            "distance_m": odo.distance,
+            "max_slip_m_s": env.sim.max_slip,
+        }
+    print(
+        f"  {env.cfg.plant:5s} world {wid:3d}: {res.outcome:9s} sim {sim_s:6.1f} s  "
+        f"RTF {row['rtf']:5.1f}",
+        flush=True,
+    )
+    return row
+
+
+def summarise(eps: list[dict[str, Any]]) -> dict[str, Any]:
     sim = sum(e["sim_s"] for e in eps)
     wall = sum(e["wall_s"] for e in eps)
     cpu = sum(e["cpu_s"] for e in eps)
@@ -238,6 +260,25 @@ def summarise(r: dict[str, Any]) -> dict[str, Any]:
         "outcomes": {
             o: sum(e["outcome"] == o for e in eps) for o in sorted({e["outcome"] for e in eps})
         },
+        "latency_ms_mean": sum(e["latency_ms_mean"] * e["cycles"] for e in eps) / cycles,
+        "overruns": sum(e["overruns"] for e in eps),
+        **({"odometry": _odometry(eps)} if all("odometry" in e for e in eps) else {}),
+    }
+
+
+def _odometry(eps: list[dict[str, Any]]) -> dict[str, float]:
+    """The estimate's error at the end of the episodes (first pass: the same episodes recur)."""
+    first = [e["odometry"] for e in eps if e["repeat"] == 0]
+    drift = [o["drift_m"] for o in first]
+    per_m = [o["drift_m"] / max(o["distance_m"], 1e-9) for o in first]
+    return {
+        "episodes": len(first),
+        "drift_m_median": statistics.median(drift),
+        "drift_m_max": max(drift),
+        "drift_per_m_median": statistics.median(per_m),
+        "heading_error_rad_median": statistics.median(o["heading_error_rad"] for o in first),
+        "distance_m_median": statistics.median(o["distance_m"] for o in first),
+        "max_slip_m_s_median": statistics.median(o["max_slip_m_s"] for o in first),
     }
 
 
@@ -272,37 +313,58 @@ def main(argv: list[str] | None = None) -> int:
     repeats = 1 if args.quick else max(1, args.repeats)
     r = run(wdir, ids, args.seed, args.physics_hz, repeats)
     load1 = os.getloadavg()
-    s = summarise(r)
+    sums = {pl: summarise(r["episodes"][pl]) for pl in PLANTS}
     hz = r["physics_hz"]
-    print()
-    print(
-        f"{METHOD} at {SPEED} m/s, {len(ids)} BARN worlds, physics {hz:g} Hz, {s['cycles_per_sim_s']:.1f} planner cycles per simulated s"
-    )
-    print()
-    print("| part | ms per simulated s | us per cycle | share |")
-    print("|---|---:|---:|---:|")
-    for k in PARTS:
-        ms = s["ms_per_sim_s"][k]
+    # paired per pass: the two plants' passes ran one after the other
+    ratios = [
+        b / i for b, i in zip(sums["barn"]["rtf_passes"], sums["ideal"]["rtf_passes"], strict=True)
+    ]
+    for pl in PLANTS:
+        s = sums[pl]
+        print()
         print(
-            f"| {k} | {ms:.2f} | {s['us_per_cycle'][k]:.0f} | {ms / s['ms_per_sim_s_total']:.0%} |"
+            f"{METHOD} at {SPEED} m/s on the {pl} plant, {len(ids)} BARN worlds, physics {hz:g} Hz, "
+            f"{s['cycles_per_sim_s']:.1f} planner cycles per simulated s"
         )
-    print(f"| **total** | **{s['ms_per_sim_s_total']:.2f}** | | |")
+        print()
+        print("| part | ms per simulated s | us per cycle | share |")
+        print("|---|---:|---:|---:|")
+        for k in PARTS:
+            ms = s["ms_per_sim_s"][k]
+            print(
+                f"| {k} | {ms:.2f} | {s['us_per_cycle'][k]:.0f} | "
+                f"{ms / s['ms_per_sim_s_total']:.0%} |"
+            )
+        print(f"| **total** | **{s['ms_per_sim_s_total']:.2f}** | | |")
+        print(
+            f"real-time factor: {s['rtf_median_of_passes']:.1f}x, the median of {repeats} passes ("
+            + ", ".join(f"{x:.1f}x" for x in s["rtf_passes"])
+            + f"; on process CPU time {s['rtf_cpu']:.1f}x); outcomes {s['outcomes']}"
+        )
+        if "odometry" in s:
+            o = s["odometry"]
+            print(
+                f"planning latency {s['latency_ms_mean']:.2f} ms per cycle, {s['overruns']} "
+                f"overruns; odometry at the end of an episode: drift {o['drift_m_median']:.3f} m "
+                f"median (max {o['drift_m_max']:.3f}) over {o['distance_m_median']:.1f} m, "
+                f"heading {o['heading_error_rad_median']:.4f} rad"
+            )
     print()
-    fl = r["floor_ms_per_sim_s"]
     print(
-        f"real-time factor: {s['rtf_median_of_passes']:.1f}x, the median of {repeats} passes ("
-        + ", ".join(f"{x:.1f}x" for x in s["rtf_passes"])
-        + f"; all together {s['rtf']:.1f}x, median episode {s['rtf_median_episode']:.1f}x, "
-        f"on process CPU time {s['rtf_cpu']:.1f}x), target {TARGET_RTF:g}x"
+        f"barn / ideal real-time factor, pass by pass: {statistics.median(ratios):.2f} median "
+        f"({', '.join(f'{x:.2f}' for x in ratios)}); target: barn >= {TARGET_RTF:g}x"
     )
+    fl = r["floor_ms_per_sim_s"]
     print(
         "floor (bare stepSimulation): "
         + ", ".join(f"{k} {v:.2f} ms per simulated s ({1e3 / v:.0f}x)" for k, v in fl.items())
     )
+    barn = sums["barn"]
     print(
-        f"ADP policy (initial actor, per decision): {r['policy_us_median']:.0f} us median, {s['adp_policy_ms_per_sim_s']:.2f} ms per simulated s -> RTF {s['rtf_with_adp_policy']:.1f}x with it"
+        f"ADP policy (initial actor, per decision): {r['policy_us_median']:.0f} us median, "
+        f"{barn['adp_policy_ms_per_sim_s']:.2f} ms per simulated s -> barn RTF "
+        f"{barn['rtf_with_adp_policy']:.1f}x with it"
     )
-    print(f"outcomes: {s['outcomes']}")
     out = {
         "benchmark": "sim",
         "quick": args.quick,
@@ -319,12 +381,14 @@ def main(argv: list[str] | None = None) -> int:
         "loadavg_end": load1,
         "physics_hz": hz,
         "planner_settings": PlannerConfig(kind=get_method(METHOD).planner).core_dict(),
-        "summary": s,
+        "plants": list(PLANTS),
+        "summary": sums,
+        "rtf_ratio_barn_to_ideal": {"passes": ratios, "median": statistics.median(ratios)},
         "floor_ms_per_sim_s": fl,
         "policy_us_median": r["policy_us_median"],
         "target_rtf": TARGET_RTF,
         "repeats": repeats,
-        "target_met": s["rtf_median_of_passes"] >= TARGET_RTF,
+        "target_met": barn["rtf_median_of_passes"] >= TARGET_RTF,
         "episodes": r["episodes"],
     }
     write_result(args.json, out)

@@ -42,6 +42,53 @@ def test_generate(world_dir: Path, tmp_path: Path) -> None:
         run("generate", "--count", "0", "--out", str(tmp_path / "x"))
 
 
+def test_generate_a_field_of_single_posts(tmp_path: Path) -> None:
+    """--fill and --smoothing replace the recipe's pairs: no smoothing leaves single posts."""
+    out = tmp_path / "posts"
+    assert (
+        run("generate", "--count", "4", "--fill", "0.04", "--smoothing", "0", "--out", str(out))
+        == 0
+    )
+    for i in range(4):
+        g = load_world(out, i).grid[1:-1].astype(int)  # without the side walls
+        assert 0 < g.mean() < 0.1
+        # a BARN world's obstacles come in smoothed clumps; here most posts stand alone
+        pad = np.pad(g, 1)
+        neighbours = (
+            sum(np.roll(np.roll(pad, dr, 0), dc, 1) for dr in (-1, 0, 1) for dc in (-1, 0, 1))[
+                1:-1, 1:-1
+            ]
+            - g
+        )
+        assert (neighbours[g == 1] == 0).mean() > 0.5
+    with pytest.raises(WorldError, match="--fill and --smoothing go together"):
+        run("generate", "--count", "1", "--fill", "0.05", "--out", str(tmp_path / "a"))
+    with pytest.raises(WorldError, match="fill must be in"):
+        run(
+            "generate",
+            "--count",
+            "1",
+            "--fill",
+            "0.9",
+            "--smoothing",
+            "0",
+            "--out",
+            str(tmp_path / "b"),
+        )
+    with pytest.raises(WorldError, match="smoothing must be"):
+        run(
+            "generate",
+            "--count",
+            "1",
+            "--fill",
+            "0.05",
+            "--smoothing",
+            "-1",
+            "--out",
+            str(tmp_path / "c"),
+        )
+
+
 def test_show_terminal(world_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
     run("show", str(world_dir), "--id", "1")
     out = capsys.readouterr().out.splitlines()

@@ -57,7 +57,9 @@ class Work:
     collision_checks: int = 0
     grid_builds: int = 0
     ns: int = 0
-    """Wall time of the core's plans and grid builds (ns)."""
+    """Wall time of the core's plans (ns), without the grid builds."""
+    grid_ns: int = 0
+    """Wall time of the scan-grid builds (ns)."""
 
     def copy(self) -> Work:
         return replace(self)
@@ -71,6 +73,7 @@ class Work:
             self.collision_checks - earlier.collision_checks,
             self.grid_builds - earlier.grid_builds,
             self.ns - earlier.ns,
+            self.grid_ns - earlier.grid_ns,
         )
 
 
@@ -234,7 +237,8 @@ class Planner:
         wk.rollout_steps += steps
         wk.collision_checks += checks
         wk.grid_builds += 1 if own else 0
-        wk.ns += t + build_ns
+        wk.ns += t
+        wk.grid_ns += build_ns
         return PlanResult(
             v=v,
             w=w,

@@ -26,6 +26,16 @@ def register(subparsers: Any) -> None:
     g.add_argument("--count", type=int, required=True, help="number of worlds (ids 0..count-1)")
     g.add_argument("--seed", type=int, default=0, help="seed; the same seed gives the same set")
     g.add_argument("--out", type=Path, required=True, help="world directory to write")
+    g.add_argument(
+        "--fill",
+        type=float,
+        default=None,
+        help="one initial fill for every world instead of the recipe's 0.15-0.30 (with "
+        "--smoothing; e.g. --fill 0.04 --smoothing 0: a sparse field of single posts)",
+    )
+    g.add_argument(
+        "--smoothing", type=int, default=None, help="smoothing iterations with --fill (0..10)"
+    )
     g.set_defaults(func=_generate)
 
     s = sub.add_parser("show", help="draw one world (PNG with --out, else in the terminal)")
@@ -67,7 +77,10 @@ def _generate(args: argparse.Namespace) -> int:
         raise WorldError(f"--count must be >= 1, got {args.count}")
     if args.out.exists() and (args.out / "grid_files").is_dir() and world_ids(args.out):
         raise WorldError(f"--out {args.out} already holds worlds; choose an empty directory")
-    worlds = generate_set(args.out, count=args.count, seed=args.seed)
+    if (args.fill is None) != (args.smoothing is None):
+        raise WorldError("--fill and --smoothing go together (one pair for every world)")
+    pair = None if args.fill is None else (args.fill, args.smoothing)
+    worlds = generate_set(args.out, count=args.count, seed=args.seed, pair=pair)
     print(
         f"wrote {len(worlds)} worlds to {args.out} ({sum(w.attempts for w in worlds)} grids drawn)"
     )

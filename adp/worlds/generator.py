@@ -13,6 +13,10 @@ minor -- for N = 300 that is 25 consecutive worlds per pair, as the official ord
 worlds suggests (their obstacle density rises in blocks of 25).  Each world draws from its own
 stream seeded by (seed, i), so world i of two sets with the same seed is the same world when
 its parameter pair is the same.
+
+Outside the recipe, a set can also use one (fill, smoothing) pair for every world
+(``adp worlds generate --fill F --smoothing S``): a low fill without smoothing gives a sparse
+field of single posts, unlike any BARN world, for testing the navigation stack off BARN.
 """
 
 from __future__ import annotations
@@ -118,15 +122,17 @@ def reachable(free: np.ndarray, seeds: np.ndarray) -> np.ndarray:
         reach = grown
 
 
-def generate_world(seed: int, i: int, count: int) -> GeneratedWorld:
-    """World i of the set (count, seed).
+def generate_world(
+    seed: int, i: int, count: int, pair: tuple[float, int] | None = None
+) -> GeneratedWorld:
+    """World i of the set (count, seed); `pair` (fill, smoothing) replaces the recipe's.
 
     A grid is kept when some free cell of column 0 connects to some free cell of column 29 in
     the dilated grid; the goal is then drawn among the column-29 cells reachable from column 0
     and the start among the column-0 cells reachable from that goal, so that the drawn pair
     always has a path.  (Drawing both ends blindly and redrawing the grid on failure would
     make the densest pair, fill 0.30, need tens of thousands of grids per world.)"""
-    fill, smoothing = parameter_pair(i, count)
+    fill, smoothing = parameter_pair(i, count) if pair is None else checked_pair(*pair)
     rng = np.random.default_rng(np.random.SeedSequence([seed, i]))
     last = geometry.GRID_SHAPE[1] - 1
     left = np.zeros(geometry.GRID_SHAPE, dtype=bool)
@@ -153,14 +159,28 @@ def generate_world(seed: int, i: int, count: int) -> GeneratedWorld:
     )
 
 
-def generate_set(out: str | os.PathLike[str], count: int, seed: int) -> list[GeneratedWorld]:
+def checked_pair(fill: float, smoothing: int) -> tuple[float, int]:
+    """A (fill, smoothing) pair outside the recipe: fill in (0, 0.5], smoothing in 0..10."""
+    if not (isinstance(fill, int | float) and 0.0 < fill <= 0.5):
+        raise WorldError(f"fill must be in (0, 0.5], got {fill!r}")
+    if isinstance(smoothing, bool) or not isinstance(smoothing, int) or not 0 <= smoothing <= 10:
+        raise WorldError(f"smoothing must be an integer in 0..10, got {smoothing!r}")
+    return float(fill), smoothing
+
+
+def generate_set(
+    out: str | os.PathLike[str], count: int, seed: int, pair: tuple[float, int] | None = None
+) -> list[GeneratedWorld]:
     """Write `count` worlds (ids 0..count-1) into `out` in the official layout, with path and
-    metrics files (the metrics adp.worlds.metrics computes; the others NaN)."""
+    metrics files (the metrics adp.worlds.metrics computes; the others NaN); `pair` (fill,
+    smoothing) replaces the recipe's for every world."""
     if count < 1:
         raise WorldError(f"world count must be >= 1, got {count}")
+    if pair is not None:
+        checked_pair(*pair)
     worlds = []
     for i in range(count):
-        w = generate_world(seed, i, count)
+        w = generate_world(seed, i, count, pair)
         write_world(Path(out), i, w.grid, w.path, world_metrics(w.grid, w.path))
         worlds.append(w)
     return worlds
