@@ -15,6 +15,7 @@ from typing import Literal
 
 from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
 from adp.planning.planners import make_planner
+from adp.planning.settings import RobotLimits
 from adp.sim.navigation import Controller, PlannerController
 
 ScheduleSource = Literal["uniform", "ddp", "policy"]
@@ -65,9 +66,12 @@ def get_method(name: str) -> Method:
         raise ValueError(f"unknown method {name!r}; known methods: {', '.join(METHODS)}") from None
 
 
-def make_controller(planner: str, *, system: bool, seed: int = 0) -> Controller:
-    """The local controller: the plain planner, or the standalone system's mode machine."""
-    p = make_planner(planner, seed=seed)
+def make_controller(
+    planner: str, *, system: bool, seed: int = 0, limits: RobotLimits | None = None
+) -> Controller:
+    """The local controller: the plain planner, or the standalone system's mode machine;
+    ``limits`` is the planner's robot model (default: the Jackal controller's limits)."""
+    p = make_planner(planner, seed=seed, limits=limits)
     if system:
         from adp.sim.ddp_system import DDPSystem
 

@@ -280,3 +280,16 @@ def test_validate_config_checks_configs_built_in_code() -> None:
     worse = dataclasses.replace(cfg, eval=dataclasses.replace(cfg.eval, trim=10))
     with pytest.raises(ConfigError, match=r"eval\.trim = 10"):
         validate_config(worse)
+
+
+def test_an_unknown_plant_lists_the_valid_ones() -> None:
+    from adp.config import apply_overrides, default_config
+
+    with pytest.raises(
+        ConfigError, match="env.plant: got str 'real'; expected one of 'barn', 'ideal'"
+    ):
+        apply_overrides(default_config(), ["env.plant=real"])
+    with pytest.raises(ConfigError, match="env.compute_scale"):
+        apply_overrides(default_config(), ["env.compute_scale=0"])
+    with pytest.raises(ConfigError, match="env.compute_time"):
+        apply_overrides(default_config(), ["env.compute_time=wall"])

@@ -262,3 +262,22 @@ def test_reset_sets_the_episode_speed_which_the_observation_shows(generated_worl
         env.close()
     with pytest.raises(ValueError, match="max_speed must be in .*3.0"):
         make(generated_worlds, max_speed=3.0)
+
+
+def test_the_planners_model_limits_are_configurable(generated_worlds) -> None:
+    """The planners keep the paper's model (the unicycle with the controller's limits) unless
+    env.planner_acc_v / planner_acc_w say otherwise: model mismatch is a setting to study."""
+    env = make(generated_worlds)
+    try:
+        lim = env.controller.planner.config.limits
+        assert (lim.acc_v, lim.acc_w) == (20.0, 25.0)
+    finally:
+        env.close()
+    env = make(generated_worlds, config=EnvConfig(planner_acc_v=4.9, planner_acc_w=12.0))
+    try:
+        lim = env.controller.planner.config.limits
+        assert (lim.acc_v, lim.acc_w, lim.v_max, lim.w_max) == (4.9, 12.0, 2.0, 4.0)
+        env.reset(seed=0, options={"world_id": 0})
+        env.step(env.mapping.initial_action())  # plans with them
+    finally:
+        env.close()

@@ -128,6 +128,15 @@ class EnvConfig:
         "measured the model; larger for a slower on-board computer.",
         gt=0.0,
     )
+    planner_acc_v: float = opt(
+        20.0,
+        "Linear acceleration limit (m/s^2) of the planners' robot model, the unicycle with the "
+        "controller's limits (the paper's model; the barn plant's traction allows mu g = 4.9).",
+        gt=0.0,
+    )
+    planner_acc_w: float = opt(
+        25.0, "Angular acceleration limit (rad/s^2) of the planners' robot model.", gt=0.0
+    )
     max_decisions: int = opt(
         0,
         "Cap on the decisions per episode, which then truncates (0: none, the BARN timeout ends it).",

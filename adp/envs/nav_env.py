@@ -49,6 +49,7 @@ from adp.config.schema import ActionsConfig, EnvConfig
 from adp.envs.actions import ActionMapping, ScheduleChoice
 from adp.envs.observation import SCAN_SIZE, observation_size
 from adp.methods import make_controller
+from adp.planning.settings import RobotLimits
 from adp.sim import jackal, laser
 from adp.sim.latency import Latency
 from adp.sim.navigation import Episode, NavSettings, to_robot_frame
@@ -129,7 +130,12 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         # The standalone system (modes and recovery) goes with the DDP sampler by default.
         self.system = (cfg.planner == "ddp") if system is None else bool(system)
         self.sim = Simulation(physics_hz=cfg.physics_rate, plant=cfg.plant)
-        self.controller = make_controller(cfg.planner, system=self.system, seed=seed)
+        # The planners' model: the unicycle with the controller's limits (env.planner_acc_*:
+        # lower them to study the mismatch with the barn plant's traction).
+        limits = replace(RobotLimits(), acc_v=cfg.planner_acc_v, acc_w=cfg.planner_acc_w)
+        self.controller = make_controller(
+            cfg.planner, system=self.system, seed=seed, limits=limits
+        )
         latency = None
         if cfg.plant == "barn":
             latency = Latency(cfg.planner, cfg.compute_time, cfg.compute_scale)
