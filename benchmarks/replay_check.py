@@ -2,7 +2,8 @@
 
 Draws ``--sample`` runs at random (``--seed``) from a results file (default: the committed
 baselines), runs each again through the ``adp eval`` episode code with its method, world,
-max speed and seed, and checks that outcome, collision, timeout and BARN time are identical.
+max speed, seed and robot (its plant; lines from before the plant ran on the ideal one), and
+checks that outcome, collision, timeout and BARN time are identical.
 A committed results file stays valid for the code only while this holds.  Fixed-schedule
 methods only (a policy run would need its checkpoint).  Output: ``results/bench/replay.json``.
 
@@ -14,10 +15,12 @@ from __future__ import annotations
 import argparse
 import random
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from bench_io import write_result
 
+from adp.config.schema import EnvConfig
 from adp.envs.nav_env import ADPNavEnv
 from adp.evaluation.episode import PolicySource, make_env, policy_source, run_episode
 from adp.evaluation.results_file import read_records
@@ -44,13 +47,15 @@ def main() -> int:
     if any(r.world_dir != "barn" for r in records):
         raise SystemExit(f"{args.results}: replays runs on the official worlds only")
     sample = random.Random(args.seed).sample(records, min(args.sample, len(records)))
-    envs: dict[tuple[str, float], tuple[ADPNavEnv, PolicySource]] = {}
+    envs: dict[tuple[str, float, str, float], tuple[ADPNavEnv, PolicySource]] = {}
     differ = []
     for rec in sample:
         method = get_method(rec.method)
-        key = (rec.method, rec.max_speed)
+        key = (rec.method, rec.max_speed, rec.plant, rec.compute_scale)
         if key not in envs:
-            env = make_env(method, wdir, rec.max_speed, eval_env_config(None))
+            # on the robot the run was on (lines from before the plant existed: ideal)
+            robot = replace(EnvConfig(), plant=rec.plant, compute_scale=rec.compute_scale)
+            env = make_env(method, wdir, rec.max_speed, eval_env_config(robot))
             envs[key] = (env, policy_source(method, env, None))
         env, source = envs[key]
         got = run_episode(
