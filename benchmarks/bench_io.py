@@ -18,3 +18,15 @@ def write_result(path: Path, doc: dict[str, Any], indent: int = 1) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, json.dumps(doc, indent=indent) + "\n")
     print(f"wrote {path}")
+
+
+def official_worlds() -> Path:
+    """The official BARN world directory, or exit naming how to provide it."""
+    from adp.worlds.layout import official_world_dir
+
+    wdir = official_world_dir()
+    if wdir is None:
+        raise SystemExit(
+            "no official BARN worlds: set ADP_BARN_DIR (or put them in ../shared/barn)"
+        )
+    return wdir

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bench_io import write_result
+from bench_io import official_worlds, write_result
 from scipy.optimize import nnls
 
 from adp.config.schema import EnvConfig
@@ -41,7 +41,6 @@ from adp.fileio import atomic_write_text
 from adp.jobenv import settle_heap
 from adp.methods import get_method
 from adp.sim.latency import MODEL_PATH, ComputeModel
-from adp.worlds.layout import official_world_dir
 from adp.worlds.splits import split_ids
 
 REPO = Path(__file__).resolve().parents[1]
@@ -125,11 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         "--write-model", action="store_true", help=f"write the constants to {MODEL_PATH}"
     )
     args = ap.parse_args(argv)
-    wdir = official_world_dir()
-    if wdir is None:
-        raise SystemExit(
-            "no official BARN worlds: set ADP_BARN_DIR (or put them in ../shared/barn)"
-        )
+    wdir = official_worlds()
     core = pin_one_core(args.cpu)
     train = split_ids("train")
     worlds = [train[i * len(train) // args.worlds] for i in range(args.worlds)]

@@ -18,7 +18,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from bench_io import write_result
+from bench_io import official_worlds, write_result
 
 from adp.config.schema import EnvConfig
 from adp.envs.nav_env import ADPNavEnv
@@ -26,7 +26,6 @@ from adp.evaluation.episode import PolicySource, make_env, policy_source, run_ep
 from adp.evaluation.results_file import read_records
 from adp.evaluation.runner import eval_env_config
 from adp.methods import get_method
-from adp.worlds.layout import official_world_dir
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -38,11 +37,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the draw (default 0)")
     ap.add_argument("--json", type=Path, default=REPO / "results/bench/replay.json")
     args = ap.parse_args()
-    wdir = official_world_dir()
-    if wdir is None:
-        raise SystemExit(
-            "no official BARN worlds: set ADP_BARN_DIR (or put them in ../shared/barn)"
-        )
+    wdir = official_worlds()
     records = [r for r in read_records(args.results) if r.policy_path is None]
     if any(r.world_dir != "barn" for r in records):
         raise SystemExit(f"{args.results}: replays runs on the official worlds only")

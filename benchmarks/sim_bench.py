@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from bench_io import write_result
+from bench_io import official_worlds, write_result
 
 from adp.config.schema import EnvConfig
 from adp.evaluation.episode import (
@@ -61,7 +61,7 @@ from adp.jobenv import settle_heap
 from adp.methods import get_method
 from adp.planning.settings import PlannerConfig
 from adp.sim.bullet import pybullet as p
-from adp.worlds.layout import official_world_dir, world_ids
+from adp.worlds.layout import world_ids
 
 REPO = Path(__file__).resolve().parents[1]
 METHOD = "MPPI-DDP"
@@ -302,11 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         help="physics rate to measure instead of the environment's default (env.physics_rate)",
     )
     args = ap.parse_args(argv)
-    wdir = official_world_dir()
-    if wdir is None:
-        raise SystemExit(
-            "no official BARN worlds: set ADP_BARN_DIR (or put them in ../shared/barn)"
-        )
+    wdir = official_worlds()
     core = pin_one_core(args.cpu)
     ids = spread_ids(world_ids(wdir), 5 if args.quick else 20)
     load0 = os.getloadavg()

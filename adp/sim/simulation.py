@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -192,7 +193,7 @@ class Simulation:
         n = max(1, int(round(seconds * self.physics_hz)))
         if self.plant is not None:
             return self._step_barn(n)
-        c, r, g = self.client, self.robot, self.ground
+        c, r = self.client, self.robot
         self._pose = None  # until the steps are done
         # obstacles far from the base: no contact list to read (see adp.sim.contacts)
         clear = self.laser.index.clear if self.laser is not None else None
@@ -209,17 +210,22 @@ class Simulation:
             x, y = pos[0], pos[1]
             p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
-            if (
-                not self.collided
-                and (clear is None or not clear(x, y, contacts.SCREEN_RADIUS))
-                and contacts.touching(c, r, g)
-            ):
-                self.collided = True
+            self._check_contact(x, y, clear)
         self._pose = (pos[0], pos[1], p.getEulerFromQuaternion(orn)[2])
         self.physics_ns += time.perf_counter_ns() - t0
         self.physics_steps += n
         self.sim_time += n * self.dt
         return n
+
+    def _check_contact(self, x: float, y: float, clear: Callable[..., bool] | None) -> None:
+        """After a step from (x, y): note a contact with anything but the ground.  The contact
+        list is read only when an obstacle may be near (adp.sim.contacts)."""
+        if (
+            not self.collided
+            and (clear is None or not clear(x, y, contacts.SCREEN_RADIUS))
+            and contacts.touching(self.client, self.robot, self.ground)
+        ):
+            self.collided = True
 
     def _step_barn(self, n: int) -> int:
         """n physics steps of the barn plant: the core integrates controller and tyres over
@@ -227,7 +233,7 @@ class Simulation:
         displacement, the odometry integrates, contacts are checked as on the ideal plant."""
         plant, odo = self.plant, self.odometry
         assert plant is not None and odo is not None
-        c, r, g = self.client, self.robot, self.ground
+        c, r = self.client, self.robot
         clear = self.laser.index.clear if self.laser is not None else None
         self._pose = None
         t0 = time.perf_counter_ns()
@@ -247,12 +253,7 @@ class Simulation:
             x, y = pos[0], pos[1]
             p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
-            if (
-                not self.collided
-                and (clear is None or not clear(x, y, contacts.SCREEN_RADIUS))
-                and contacts.touching(c, r, g)
-            ):
-                self.collided = True
+            self._check_contact(x, y, clear)
             wv, ww = plant.wheel_twist()
             yaw = p.getEulerFromQuaternion(orn)[2]
             odo.update(self.dt, wv, ww, float(plant.state[2]), yaw)
