@@ -7,11 +7,11 @@
 # evaluates results/policies/NAME.pt (with the action ranges and decision timing of its config,
 # results/policies/NAME.yaml) as METHOD on the 225 test worlds, RUNS runs per world (seeds
 # 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
-# world by world with COUNTERPART's runs in results/eval/baselines.jsonl.gz (the same seeds)
+# world by world with COUNTERPART's runs in results/eval/baselines_PLANT.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
 #
-# PLANT (default ideal) is the robot: the committed baselines and policies of issue 13 ran on
-# the ideal plant; PLANT=barn BASE=<barn baselines> compares on the BARN robot (issue 14).
+# PLANT (default ideal) is the robot: the policies of issue 13 were trained and compared on the
+# ideal plant; PLANT=barn compares on the BARN robot, with baselines_barn (issue 14).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 NAME=$1 METHOD=$2 COUNTER=$3
@@ -23,8 +23,9 @@ POLICY=results/policies/$NAME.pt
 CONFIG=results/policies/$NAME.yaml
 WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
-BASE=${BASE:-results/eval/baselines.jsonl.gz}
 PLANT=${PLANT:-ideal}
+BASE=${BASE:-results/eval/baselines_$PLANT.jsonl.gz}
+SUFFIX=$([ "$PLANT" = ideal ] || echo "_$PLANT")  # the comparisons of issue 13 keep their names
 if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then
     gzip -dc "$OUT" >"$WORK.tmp" && mv "$WORK.tmp" "$WORK"
 fi
@@ -35,6 +36,6 @@ done
 gzip -9 -n -c "$WORK" >"$OUT.tmp" && mv "$OUT.tmp" "$OUT"
 for fmt in md json; do
     "$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
-        --plant "$PLANT" --out "results/eval/${NAME}_vs_${COUNTER}.$fmt"
+        --plant "$PLANT" --out "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.$fmt"
 done
-cat "results/eval/${NAME}_vs_${COUNTER}.md"
+cat "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.md"

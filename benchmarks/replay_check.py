@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--results", type=Path, default=REPO / "results/eval/baselines.jsonl.gz")
+    ap.add_argument("--results", type=Path, default=REPO / "results/eval/baselines_ideal.jsonl.gz")
     ap.add_argument("--sample", type=int, default=80, help="runs to replay (default 80)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the draw (default 0)")
     ap.add_argument("--json", type=Path, default=REPO / "results/bench/replay.json")
