@@ -271,6 +271,7 @@ def plant_advance(
     out: Buffer,
 ) -> int:
     """Advance the plant state ((PLANT_NSTATE,) float64, writable) by duration s (> 0); the
-    command (cmd_v, cmd_w) arrives cmd_at s into it (< 0: none).  out ((4,) float64) gets
-    the base origin's displacement (dx, dy) in the start chassis frame, the heading change and
-    the largest slip speed.  Returns the substep count."""
+    command (cmd_v, cmd_w) arrives cmd_at s into it (< 0: none).  out ((6,) float64) gets
+    the base origin's displacement (dx, dy) in the start chassis frame, the heading change,
+    the largest slip speed and the wheels' mean (v, w) over the advance.  Returns the substep
+    count; ValueError if it would exceed ten million substeps."""

@@ -209,13 +209,23 @@ class RunDir:
             os.fsync(f.fileno())
 
     def config_hashes(self) -> frozenset[str]:
-        """The hash of config.yaml and of every earlier version of it (config-history.jsonl).
+        """The hash of config.yaml (as resolved today and as written in its header) and of
+        every earlier version of it (config-history.jsonl).
 
         Episode files and checkpoints written before a resumable change carry an earlier hash;
         they belong to this run all the same.  A torn last line (a crash while appending) is
         skipped: the change it describes never reached config.yaml.
         """
         hashes = {config_hash(self.config)}
+        # The hash config.yaml was written with: a run made before a key was added to the
+        # schema hashes differently today, and its files carry the old hash.
+        try:
+            first = self.config_path.read_text(encoding="utf-8").split("\n", 1)[0]
+        except OSError:
+            first = ""
+        found = re.search(r"config hash ([0-9a-f]{64})", first)
+        if found:
+            hashes.add(found.group(1))
         try:
             lines = self.config_history_path.read_text(encoding="utf-8").splitlines()
         except FileNotFoundError:

@@ -121,24 +121,29 @@ def run(
     envs = {pl: make_env(method, worlds_dir, SPEED, replace(base, plant=pl)) for pl in PLANTS}
     try:
         first = envs[PLANTS[0]]
-        const = constant_policy(first.mapping.initial_action())
-        obs_dim = int(np.prod(first.observation_space.shape or (0,)))
-        actor = initial_actor_policy(first.mapping, obs_dim)
         policy_ns: list[int] = []
 
-        def fn(obs: np.ndarray) -> np.ndarray:
-            # time an ADP-style decision on this observation, act with the constant schedule
-            t0 = time.perf_counter_ns()
-            actor(obs)
-            policy_ns.append(time.perf_counter_ns() - t0)
-            return const(obs)
+        def timed(env: Any) -> PolicySource:
+            """Act with the constant schedule; time an ADP-style decision on each observation
+            (the initial actor of this plant's observation layout)."""
+            const = constant_policy(env.mapping.initial_action())
+            obs_dim = int(np.prod(env.observation_space.shape or (0,)))
+            actor = initial_actor_policy(env.mapping, obs_dim)
 
-        source = PolicySource(fn)
+            def fn(obs: np.ndarray) -> np.ndarray:
+                t0 = time.perf_counter_ns()
+                actor(obs)
+                policy_ns.append(time.perf_counter_ns() - t0)
+                return const(obs)
+
+            return PolicySource(fn)
+
+        sources = {pl: timed(envs[pl]) for pl in PLANTS}
         settle_heap()  # as an eval worker does once its environment is built
         episodes: dict[str, list[dict[str, Any]]] = {pl: [] for pl in PLANTS}
         for repeat in range(repeats):
             for pl in PLANTS:
-                env = envs[pl]
+                env, source = envs[pl], sources[pl]
                 for wid in ids:
                     episodes[pl].append(
                         _episode(env, method, source, worlds_dir, wid, seed, repeat, policy_ns)

@@ -114,7 +114,7 @@ class LearnerService:
         mapping = ActionMapping(cfg.env.action_mode, cfg.actions)
         k = mapping.dim
         self.spec = ActorSpec(
-            obs_dim=observation_size(k),
+            obs_dim=observation_size(k, cfg.env.plant),
             action_dim=k,
             extractor=lc.feature_extractor,
             hidden=lc.feature_hidden,

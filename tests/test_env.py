@@ -86,7 +86,10 @@ def test_the_latency_is_observed_and_reported(generated_worlds, plant: str) -> N
     env = make(generated_worlds, config=EnvConfig(plant=plant))
     try:
         obs, info = env.reset(seed=3, options={"world_id": 0})
-        assert obs[-1] == 0.0 and info["latency_ms"] == 0.0
+        k = env.mapping.dim
+        # the ideal plant keeps the layout of the runs made before the plant (no latency entry)
+        assert obs.shape == ((728 if plant == "barn" else 727) + k,)
+        assert info["latency_ms"] == 0.0
         obs, _, _, _, info = env.step(env.mapping.initial_action())
         last = env.episode.last
         assert last is not None
@@ -95,7 +98,7 @@ def test_the_latency_is_observed_and_reported(generated_worlds, plant: str) -> N
             assert obs[-1] == pytest.approx(min(1.0, last.latency / 0.1), rel=1e-6)
             assert info["planner_us"] == pytest.approx(1e3 * info["latency_ms"] * 5, rel=1e-6)
         else:
-            assert last.latency == 0.0 and obs[-1] == 0.0 and info["latency_ms"] == 0.0
+            assert last.latency == 0.0 and info["latency_ms"] == 0.0
     finally:
         env.close()
 
@@ -281,3 +284,32 @@ def test_the_planners_model_limits_are_configurable(generated_worlds) -> None:
         env.step(env.mapping.initial_action())  # plans with them
     finally:
         env.close()
+
+
+def test_a_policy_of_either_plant_acts_on_the_other(generated_worlds, tmp_path) -> None:
+    """The layouts differ by the barn plant's last entry, the latency: an ideal-plant policy is
+    fed the barn observation without it, a barn-plant policy the ideal one with a 0 (the
+    policy runner refuses any other size)."""
+    from adp.checkpoints import publish_policy
+    from adp.envs.observation import observation_size
+    from adp.evaluation.episode import policy_source
+    from adp.methods import get_method
+    from adp.policy import ActorSpec, build_actor
+
+    method = get_method("DWA-ADP")
+    for trained, run_on in (("ideal", "barn"), ("barn", "ideal")):
+        env = make(generated_worlds, config=EnvConfig(plant=run_on))
+        try:
+            k = env.mapping.dim
+            actor = build_actor(
+                ActorSpec(obs_dim=observation_size(k, trained), action_dim=k), seed=0
+            )
+            path = publish_policy(
+                tmp_path / trained, actor, version=1, updates=0, transitions_seen=0, config_hash="x"
+            )
+            source = policy_source(method, env, str(path))
+            obs, _ = env.reset(seed=0, options={"world_id": 0})
+            assert obs.shape == (observation_size(k, run_on),)
+            assert source.fn(obs).shape == (k,)
+        finally:
+            env.close()

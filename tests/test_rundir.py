@@ -94,6 +94,8 @@ def test_a_run_from_before_the_plant_reads_as_the_ideal_plant(tmp_path: Path) ->
     assert old != text
     run.config_path.write_text(old + "\n")
     assert RunDir.open(run.path).config.env.plant == "ideal"
+    # its files carry the hash of its header, which today's schema would compute otherwise
+    assert config_hash(cfg) in RunDir.open(run.path).config_hashes()
     assert RunDir.open(run.path).config.env.planner == cfg.env.planner
 
 

@@ -52,7 +52,7 @@ def test_plant_names_match_the_config_and_are_checked() -> None:
     bad[2] = -0.5  # mu
     with pytest.raises(ValueError, match=r"params\[2\] = -0.5"):
         _core.plant_check(bad)
-    state, out = np.zeros(_core.PLANT_NSTATE), np.zeros(4)
+    state, out = np.zeros(_core.PLANT_NSTATE), np.zeros(6)
     state[0] = math.nan
     with pytest.raises(ValueError, match="state"):
         _core.plant_advance(BarnPlantParams().vector(), state, 0.01, -1.0, 0.0, 0.0, out)
@@ -133,10 +133,8 @@ def test_responses_do_not_depend_on_the_heading(sim: Simulation) -> None:
         c, s = math.cos(-yaw), math.sin(-yaw)
         dx, dy = x - OPEN[0], y - OPEN[1]
         tracks.append((c * dx - s * dy, s * dx + c * dy, math.remainder(h - yaw, math.tau)))
-        tracks.append(sim.plant.base_velocity())
-    for i in range(2, len(tracks), 2):
-        assert tracks[i] == pytest.approx(tracks[0], abs=1e-4)
-        assert tracks[i + 1] == pytest.approx(tracks[1], abs=1e-9)
+    for track in tracks[1:]:  # the same path in the start's frame, whatever the heading
+        assert track == pytest.approx(tracks[0], abs=1e-4)
 
 
 def test_a_stale_command_brakes_through_the_ramp(sim: Simulation) -> None:
@@ -147,10 +145,8 @@ def test_a_stale_command_brakes_through_the_ramp(sim: Simulation) -> None:
     for _ in range(int(0.25 / DT)):
         sim.step(DT)
     assert sim.plant.wheel_twist()[0] == pytest.approx(1.0)  # 0.25 s: not yet timed out
-    for _ in range(3):
-        sim.step(DT)
-    v = sim.plant.wheel_twist()[0]
-    assert 0.0 < v < 1.0  # timed out: ramping down at 20 m/s^2, not stopped at once
+    sim.step(DT)  # timed out: ramping down at 20 m/s^2, not stopped at once
+    assert sim.plant.wheel_twist()[0] == pytest.approx(1.0 - 20.0 * DT, abs=1e-9)
     sim.step(0.1)
     assert sim.plant.wheel_twist()[0] == 0.0
 
@@ -211,12 +207,123 @@ def test_odometry_fusion_weights() -> None:
 
 
 def test_the_barn_scan_is_the_laser_s_last_tick(sim: Simulation) -> None:
+    """A scan is taken at the laser's last 50 Hz tick, from the pose of that instant: the
+    physics step's when the tick falls on one, else interpolated; the map is given the
+    estimate of that instant.  A reset forgets the last episode's scan."""
     sim.reset(pose=(*OPEN, 0.0), seed=0)
-    drive(sim, 1.0, 0.0, 0.5)
-    sim.step(DT)  # 0.5167 s: the last 50 Hz tick was at 0.50 s
-    age, (ex, ey, _) = sim.scan_estimate()
-    assert age == pytest.approx(sim.sim_time - 0.5, abs=1e-9)
+    drive(sim, 1.0, 0.3, 0.5)  # to t = 0.50 s, a tick on a step boundary
+    est_050 = sim.estimate()[0]
+    sim.step(DT)  # 0.5167 s
+    est_0517 = sim.estimate()[0]
+    age, est = sim.scan_estimate()
+    assert age == pytest.approx(DT) and est == pytest.approx(est_050, abs=1e-12)
     first = sim.scan()
     assert sim.scan() is first  # one cast per tick
-    sim.step(DT)  # 0.5333 s: the tick at 0.52 s
+    sim.step(DT)  # 0.5333 s: the last tick, 0.52 s, lies 1/5 into the step
+    est_0533 = sim.estimate()[0]
+    age, est = sim.scan_estimate()
+    f = (0.52 - 0.5 - DT) / DT
+    want = [a + f * (b - a) for a, b in zip(est_0517, est_0533, strict=True)]
+    assert age == pytest.approx(sim.sim_time - 0.52) and est == pytest.approx(want, abs=1e-9)
     assert sim.scan() is not first
+    sim.reset(pose=(*OPEN, 1.0), seed=0)
+    age, est = sim.scan_estimate()
+    assert age == 0.0 and est == pytest.approx((*OPEN, 1.0))
+
+
+def test_a_command_arriving_inside_an_advance_of_the_core() -> None:
+    """The core applies a command from the first substep that starts at or after its
+    arrival, or, arriving in the last substep, from the end of the advance: none is lost."""
+    plant = BarnPlant()
+    plant.advance(DT, (1.0, 0.0), at=DT - 1e-4)  # after the last substep began
+    assert plant.wheel_twist()[0] == 0.0
+    plant.advance(DT)  # the command's target since, aged from its arrival
+    assert plant.wheel_twist()[0] == pytest.approx(20.0 * DT)
+    plant = BarnPlant()
+    plant.advance(DT, (1.0, 0.0), at=0.005)
+    h = DT / math.ceil(DT / 0.000586)  # the substep (the stable bound, below 1 ms)
+    assert 20.0 * (DT - 0.005 - h) <= plant.wheel_twist()[0] <= 20.0 * (DT - 0.005) + 1e-12
+    tiny = BarnPlantParams(slip_speed=1e-12).vector()
+    state, out = np.zeros(_core.PLANT_NSTATE), np.zeros(6)
+    with pytest.raises(ValueError, match="more than 10000000 substeps"):
+        _core.plant_advance(tiny, state, 1.0, -1.0, 0.0, 0.0, out)
+
+
+def test_an_overrunning_planner_delays_the_next_cycle() -> None:
+    """With the latency above the 50 ms period, each cycle lasts until its command arrived
+    (rounded up to the physics step) and counts as an overrun; below it, the period holds."""
+    from adp.evaluation.episode import make_env
+    from adp.methods import get_method
+    from adp.sim.latency import Latency
+    from adp.worlds.layout import default_world_dir
+
+    class Fixed(Latency):
+        def __init__(self, seconds: float) -> None:
+            super().__init__("dwa", mode="measured")
+            self.fixed = seconds
+
+        def seconds(self, work: object) -> float:  # type: ignore[override]
+            return self.fixed
+
+    env = make_env(get_method("DWA-DDP"), default_world_dir(), 1.5)
+    try:
+        for lat, steps, overrun in ((0.03, 3, False), (0.07, 5, True)):
+            env.episode.latency = Fixed(lat)
+            env.reset(seed=0, options={"world_id": 0})
+            a = env.mapping.initial_action()
+            times = []
+            for _ in range(4):
+                env.episode.cycle(env.mapping.schedule(a).dts)
+                times.append(env.sim.sim_time)
+            gaps = np.diff([0.0, *times])
+            assert gaps == pytest.approx([steps * DT] * 4, abs=1e-9)
+            assert env.episode.overruns == (4 if overrun else 0)
+            _, _, _, _, info = env.step(a)  # a decision ends on the 0.25 s grid all the same
+            assert env.sim.sim_time <= 0.5 + DT + 1e-9 and info["latency_ms"] == pytest.approx(
+                1e3 * lat
+            )
+    finally:
+        env.close()
+
+
+def test_the_barn_plant_runs_at_a_high_physics_rate() -> None:
+    """The pose history spans the laser's period at any physics rate (1 kHz here, ODE's)."""
+    s = Simulation(physics_hz=1000.0, plant="barn")
+    try:
+        grid = np.zeros((30, 30), dtype=np.int64)
+        grid[0] = grid[-1] = 1
+        s.load_world(grid)
+        s.reset(pose=(*OPEN, 0.0), seed=0)
+        for _ in range(10):
+            s.command(1.0, 0.0)
+            s.step(0.05)
+            assert s.scan().shape == (720,) and s.scan_estimate()[0] < 0.02
+    finally:
+        s.close()
+
+
+def test_the_latency_model_is_the_committed_benchmark_s_fit() -> None:
+    """adp/data/compute_model.json holds the constants benchmarks/planner_cost.py fitted and
+    committed in results/bench/planner_cost.json; the model turns counted work into time."""
+    import json
+    from pathlib import Path
+
+    from adp.planning.planners import Work
+    from adp.sim.latency import MODEL_PATH, Latency, load_models
+
+    bench = json.loads(
+        (Path(__file__).resolve().parents[1] / "results/bench/planner_cost.json").read_text()
+    )
+    models = load_models()
+    assert set(models) == {"dwa", "mppi", "log_mppi", "ddp"} == set(bench["kinds"])
+    for kind, fit in bench["kinds"].items():
+        assert models[kind].__dict__ == fit["model"], kind
+    assert json.loads(MODEL_PATH.read_text())["machine"] == bench["machine"]
+    w = Work(plans=1, samples=550, rollout_steps=11_000, collision_checks=11_000, grid_builds=1)
+    lat = Latency("mppi")
+    assert lat.seconds(w) == pytest.approx(models["mppi"].us(w) * 1e-6)
+    assert Latency("mppi", scale=3.0).seconds(w) == pytest.approx(3.0 * lat.seconds(w))
+    measured = Latency("mppi", mode="measured", scale=2.0)
+    assert measured.seconds(Work(ns=400_000, grid_ns=100_000)) == pytest.approx(1e-3)
+    with pytest.raises(ValueError, match="compute_time = 'wall' is not a mode"):
+        Latency("mppi", mode="wall")

@@ -39,8 +39,9 @@ PyDoc_STRVAR(plant_advance_doc,
 "plant_advance(params, state, duration, cmd_at, cmd_v, cmd_w, out)\n--\n\n"
 "Advance the plant state (float64 (S,), writable, updated in place) by `duration` seconds;\n"
 "a command (cmd_v, cmd_w) arrives cmd_at seconds into it (cmd_at < 0: none).  out (float64\n"
-"(4,), writable) gets the base origin's displacement (dx, dy) in the chassis frame at the\n"
-"start, the heading change and the largest contact slip speed.  Returns the substep count.");
+"(6,), writable) gets the base origin's displacement (dx, dy) in the chassis frame at the\n"
+"start, the heading change, the largest contact slip speed and the wheels' mean (v, w).\n"
+"Returns the substep count.");
 
 static PyObject *py_plant_advance(PyObject *self, PyObject *args) {
     (void)self;
@@ -72,6 +73,11 @@ static PyObject *py_plant_advance(PyObject *self, PyObject *args) {
     PyBuffer_Release(&ob);
     PyBuffer_Release(&sb);
     PyBuffer_Release(&pb);
+    if (n == -1 && !PyErr_Occurred())
+        return adp_raise(PyExc_ValueError,
+                         "plant_advance: %g s would take more than %d substeps (the params' "
+                         "substep or slip speed is too small)",
+                         duration, ADP_PL_MAX_SUBSTEPS);
     if (n < 0) return NULL;
     return PyLong_FromLong(n);
 }

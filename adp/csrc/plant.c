@@ -51,7 +51,9 @@ int adp_plant_advance(const double *p, double *s, double duration, double cmd_at
     double hmax = p[ADP_PL_SUBSTEP];
     const double hs = stable_substep(p);
     if (hs < hmax) hmax = hs;
-    int n = (int)ceil(duration / hmax - 1e-9);
+    const double count = ceil(duration / hmax - 1e-9);
+    if (!(count <= ADP_PL_MAX_SUBSTEPS)) return -1;
+    int n = (int)count;
     if (n < 1) n = 1;
     const double h = duration / n;
     /* the substep from which the new command is the target (n: none in this advance) */
@@ -65,7 +67,7 @@ int adp_plant_advance(const double *p, double *s, double duration, double cmd_at
     const double half = p[ADP_PL_HALF_SEP], timeout = p[ADP_PL_CMD_TIMEOUT];
     double vx = s[ADP_PS_VX], vy = s[ADP_PS_VY], wz = s[ADP_PS_WZ];
     double ov = s[ADP_PS_OUT_V], ow = s[ADP_PS_OUT_W];
-    double dx = 0.0, dy = 0.0, th = 0.0, max_slip = 0.0;
+    double dx = 0.0, dy = 0.0, th = 0.0, max_slip = 0.0, sum_v = 0.0, sum_w = 0.0;
     for (int k = 0; k < n; k++) {
         if (k == k_cmd) {
             s[ADP_PS_TGT_V] = clip(cmd_v, p[ADP_PL_MAX_V]);
@@ -77,8 +79,11 @@ int adp_plant_advance(const double *p, double *s, double duration, double cmd_at
             tv = s[ADP_PS_TGT_V];
             tw = s[ADP_PS_TGT_W];
         }
+        const double ov0 = ov, ow0 = ow;
         ov = approach(ov, tv, p[ADP_PL_MAX_ACC_V] * h);
         ow = approach(ow, tw, p[ADP_PL_MAX_ACC_W] * h);
+        sum_v += 0.5 * (ov0 + ov);
+        sum_w += 0.5 * (ow0 + ow);
         const double u_left = ov - ow * half, u_right = ov + ow * half;
         double fx = 0.0, fy = 0.0, mz = 0.0;
         for (int i = 0; i < 4; i++) {
@@ -108,6 +113,12 @@ int adp_plant_advance(const double *p, double *s, double duration, double cmd_at
         th += h * mwz;
         s[ADP_PS_AGE] += h;
     }
+    if (k_cmd == n && cmd_at >= 0.0 && cmd_at < duration) {
+        /* arrived after the last substep began: the target from now, aged since cmd_at */
+        s[ADP_PS_TGT_V] = clip(cmd_v, p[ADP_PL_MAX_V]);
+        s[ADP_PS_TGT_W] = clip(cmd_w, p[ADP_PL_MAX_W]);
+        s[ADP_PS_AGE] = duration - cmd_at;
+    }
     s[ADP_PS_VX] = vx;
     s[ADP_PS_VY] = vy;
     s[ADP_PS_WZ] = wz;
@@ -117,5 +128,7 @@ int adp_plant_advance(const double *p, double *s, double duration, double cmd_at
     out[ADP_PO_DY] = dy;
     out[ADP_PO_DYAW] = th;
     out[ADP_PO_SLIP] = max_slip;
+    out[ADP_PO_MEAN_V] = sum_v / n;
+    out[ADP_PO_MEAN_W] = sum_w / n;
     return n;
 }

@@ -61,16 +61,23 @@ enum {
     ADP_PO_DY,
     ADP_PO_DYAW,   /* heading change (rad) */
     ADP_PO_SLIP,   /* largest contact slip speed met during the advance (m/s) */
+    ADP_PO_MEAN_V, /* the controller's output (what the wheels turn at), averaged over the */
+    ADP_PO_MEAN_W, /* advance: what wheel odometry integrates */
     ADP_PO_NOUT
 };
 
 /* Check a parameter vector; 0 if usable, else the index of the first bad entry + 1. */
 int adp_plant_check(const double *params);
 
-/* Advance the plant by `duration` seconds (> 0) in equal substeps no longer than SUBSTEP.  When
- * cmd_at >= 0, the command (cmd_v, cmd_w) arrives cmd_at seconds into the advance (it takes
- * effect from the first substep that starts at or after it; cmd_at >= duration means never in
- * this advance).  Writes ADP_PO_NOUT values to out.  Returns the number of substeps. */
+/* Advance the plant by `duration` seconds (> 0) in equal substeps no longer than SUBSTEP (nor
+ * than the stable bound, which assumes the loads balance about the centre of mass, as the
+ * static shares do).  When cmd_at >= 0, the command (cmd_v, cmd_w) arrives cmd_at seconds into
+ * the advance: it takes effect from the first substep that starts at or after it, or, when no
+ * substep starts after it, becomes the target at the end (its age then counted from cmd_at);
+ * cmd_at >= duration means never in this advance.  Writes ADP_PO_NOUT values to out.  Returns
+ * the number of substeps, or -1 (nothing done) if more than ADP_PL_MAX_SUBSTEPS would be
+ * needed. */
+#define ADP_PL_MAX_SUBSTEPS 10000000
 int adp_plant_advance(const double *params, double *state, double duration, double cmd_at,
                       double cmd_v, double cmd_w, double *out);
 

@@ -4,8 +4,9 @@ One step is one RL decision: the action selects the dynamics schedule (``adp.env
 then the navigation stack runs for ``decision_period`` of simulated time on the pybullet Jackal
 in a BARN world: ``decision_period * planner_rate`` planner cycles (5 at 0.25 s and 20 Hz), or
 fewer on the barn plant when planning overruns its period (``env.plant``, adp.sim.plant).
-Observation (float32, 728 + k, ``observation_size(k)``), from what the robot knows (its
-odometry on the barn plant, the truth on the ideal one):
+Observation (float32, 728 + k on the barn plant, 727 + k on the ideal one,
+``observation_size(k, plant)``), from what the robot knows (its odometry on the barn plant, the
+truth on the ideal one):
 
 - 720 laser ranges clipped at ``laser_clip`` (3 m) and normalised to [-1, 1];
 - the previous action (k values in [-1, 1]);
@@ -15,13 +16,14 @@ odometry on the barn plant, the truth on the ideal one):
   paper's 726 + k has no such entry: it trains at one speed);
 - distance and bearing to the local goal and to the global goal (distance / 10 m clipped to 1,
   bearing / pi);
-- the last cycle's planning latency / 0.1 s, clipped to 1 (0 on the ideal plant).
+- on the barn plant, the last cycle's planning latency / 0.1 s, clipped to 1 (the ideal plant
+  plans in no time and keeps the layout of the runs made before the plant existed).
 
 ``info`` holds the outcome flags, the BARN clock time and score, the schedule used, the
 planner's computation time this step (``planner_us``) and the mean latency per cycle
 (``latency_ms``).  On the barn plant both are the latency model's (adp.sim.latency), so infos
-are bitwise reproducible; on the ideal plant ``planner_us`` is the wall time (0 with
-``measure_time=False``) and ``latency_ms`` 0.
+are bitwise reproducible (with ``env.compute_time: model``, the default); on the ideal plant
+``planner_us`` is the wall time (0 with ``measure_time=False``) and ``latency_ms`` 0.
 
 Reward (REFERENCE "RL setup"): ``time`` every step, ``progress`` times the metres gained
 toward the goal, the obstacle term ``-obstacle * (1 - d/d0)^2`` when the mean footprint
@@ -115,7 +117,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         k = self.mapping.dim
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(k,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(
-            -1.0, 1.0, shape=(observation_size(k),), dtype=np.float32
+            -1.0, 1.0, shape=(observation_size(k, cfg.plant),), dtype=np.float32
         )
         self.world_dir = Path(worlds) if worlds is not None else default_world_dir()
         self.world_ids = list(world_ids) if world_ids else world_ids_of(self.world_dir)
@@ -194,8 +196,10 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
                 self.trajectory.append(self.sim.pose())
                 if ep.outcome.done:
                     break
-        else:  # real time: the decision period, however many cycles fit (overruns: fewer)
-            end = self.sim.sim_time + self.cfg.decision_period - 0.5 / self.sim.physics_hz
+        else:  # real time: to the next decision tick, however many cycles fit (overruns:
+            # fewer); the ticks stay on the grid of decision periods from the episode's start
+            dp, half = self.cfg.decision_period, 0.5 / self.sim.physics_hz
+            end = (math.floor((self.sim.sim_time + half) / dp) + 1) * dp - half
             while self.sim.sim_time < end and not ep.outcome.done:
                 info_c = ep.cycle(choice.dts)
                 latencies.append(info_c.latency)
@@ -245,14 +249,9 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         for g in (lg, geometry.GOAL):
             gx, gy = to_robot_frame(g, pose)
             goals += [min(1.0, math.hypot(gx, gy) / DIST_SCALE), math.atan2(gy, gx) / math.pi]
-        latency = ep.last.latency if ep.last is not None else 0.0
-        tail = [
-            v / V_SCALE,
-            w / W_SCALE,
-            self.nav.max_speed / V_SCALE,
-            *goals,
-            latency / LATENCY_SCALE,
-        ]
+        tail = [v / V_SCALE, w / W_SCALE, self.nav.max_speed / V_SCALE, *goals]
+        if ep.latency is not None:  # the barn plant: the last cycle's planning latency
+            tail.append((ep.last.latency if ep.last is not None else 0.0) / LATENCY_SCALE)
         obs = np.concatenate([scan, self.prev_action, np.clip(tail, -1.0, 1.0)])
         return obs.astype(np.float32)
 

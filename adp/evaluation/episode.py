@@ -20,7 +20,7 @@ from adp import __version__
 from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.envs.actions import ActionMapping
 from adp.envs.nav_env import ADPNavEnv
-from adp.envs.observation import legacy_observation_size
+from adp.envs.observation import observation_size
 from adp.errors import CheckpointError, EvaluationError
 from adp.evaluation.records import RunRecord
 from adp.methods import Method
@@ -89,19 +89,26 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
 
     policy = resolve_policy_path(policy)
     actor, meta = load_policy(policy)
-    if meta.spec.action_dim == env.mapping.dim and meta.spec.obs_dim == legacy_observation_size(
-        env.mapping.dim
-    ):
-        # trained before the observation had its last entry, the planning latency
-        runner = PolicyRunner(actor)
-        return PolicySource(lambda obs: runner(obs[:-1]), str(policy), meta.version)
+    runner = PolicyRunner(actor)
+    if meta.spec.action_dim == env.mapping.dim:
+        # The plants' layouts differ by the last entry, the barn plant's planning latency: a
+        # policy trained on the ideal plant acts on the barn plant without it, one trained on
+        # the barn plant acts on the ideal plant with the latency it has there, 0.
+        k = env.mapping.dim
+        ideal, barn = observation_size(k, "ideal"), observation_size(k, "barn")
+        if (meta.spec.obs_dim, obs_dim) == (ideal, barn):
+            return PolicySource(lambda obs: runner(obs[:-1]), str(policy), meta.version)
+        if (meta.spec.obs_dim, obs_dim) == (barn, ideal):
+            return PolicySource(
+                lambda obs: runner(np.append(obs, np.float32(0.0))), str(policy), meta.version
+            )
     if (meta.spec.obs_dim, meta.spec.action_dim) != (obs_dim, env.mapping.dim):
         raise CheckpointError(
             f"{policy}: the policy takes {meta.spec.obs_dim} observations and gives "
             f"{meta.spec.action_dim} actions, but method {method.name} ({method.action_mode} "
             f"mode) needs {obs_dim} and {env.mapping.dim}"
         )
-    return PolicySource(PolicyRunner(actor), str(policy), meta.version)
+    return PolicySource(runner, str(policy), meta.version)
 
 
 def make_env(

@@ -474,14 +474,15 @@ class Episode:
         sim.command(v, w, delay=lat)
         self.prev_cmd = (v, w)
         period = self.settings.cycle
+        hz = sim.physics_hz
         self._tick += 1
-        due = self._t0 + self._tick * period - sim.sim_time
-        if lat > period:
+        # the whole physics steps to the next tick (2 or 3 alternately for 20 Hz over 50 Hz)
+        steps = max(1, round((self._t0 + self._tick * period - sim.sim_time) * hz))
+        if lat > steps / hz + 1e-12:  # the command would not have arrived by the next tick
             self.overruns += 1
-            steps = math.ceil(lat * sim.physics_hz - 1e-9)
-            due = steps / sim.physics_hz
-            self._t0, self._tick = sim.sim_time + due, 0
-        sim.step(max(due, 0.5 / sim.physics_hz))
+            steps = math.ceil(lat * hz - 1e-9)
+            self._t0, self._tick = sim.sim_time + steps / hz, 0
+        sim.step(steps / hz)
         self.cycles += 1
         self.planner_ns_total += ns
         self.planner_ns_max = max(self.planner_ns_max, ns)

@@ -152,9 +152,11 @@ class BarnPlant:
         self.params = params or BarnPlantParams()
         self._p = self.params.vector()
         self.state = np.zeros(_STATE)
-        self._out = np.zeros(4)
+        self._out = np.zeros(6)
         self.max_slip = 0.0
         """Largest contact slip speed (m/s) of the last advance."""
+        self.mean_wheel_twist = (0.0, 0.0)
+        """The wheels' (v, w) averaged over the last advance (what wheel odometry integrates)."""
         self.reset()
 
     def reset(self) -> None:
@@ -174,6 +176,7 @@ class BarnPlant:
                 self._p, self.state, duration, at, command[0], command[1], self._out
             )
         self.max_slip = float(self._out[3])
+        self.mean_wheel_twist = (float(self._out[4]), float(self._out[5]))
         return float(self._out[0]), float(self._out[1]), float(self._out[2])
 
     def base_velocity(self) -> tuple[float, float, float]:

@@ -40,8 +40,8 @@ START_PERTURB_YAW = 0.05
 """Half-width (rad) of the uniform perturbation of the start heading when `perturb` is set."""
 LASER_HZ = 50.0
 """Scan rate of the laser on the barn plant (Hokuyo UST-10 as simulated)."""
-_HISTORY = 8
-"""Physics-step poses kept for the scan's pose between steps (a scan is at most 20 ms old)."""
+_HISTORY_MARGIN = 3
+"""Physics-step poses kept beyond one laser period, for the scan's pose between steps."""
 
 
 def _compose(
@@ -106,12 +106,14 @@ class Simulation:
         self._pending: list[tuple[float, float, float]] = []
         """Commands in flight on the barn plant: (simulated time it arrives, v, w)."""
         self._history: deque[tuple[float, float, float, float, tuple[float, float, float]]] = deque(
-            maxlen=_HISTORY
+            maxlen=math.ceil(self.physics_hz / LASER_HZ) + _HISTORY_MARGIN
         )
         """(time, x, y, yaw, estimated pose) after each physics step (barn plant)."""
         self._scan: tuple[float, np.ndarray, tuple[float, float, float]] | None = None
         self.max_slip = 0.0
         """Largest tyre slip speed (m/s) since reset (barn plant)."""
+        self._wheel_mean = (0.0, 0.0)
+        """The wheels' (v, w) averaged over the last physics step (for the odometry)."""
 
     # --- world and episode -------------------------------------------------------------------
     def load_world(self, grid: np.ndarray) -> None:
@@ -254,9 +256,8 @@ class Simulation:
             p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
             self._check_contact(x, y, clear)
-            wv, ww = plant.wheel_twist()
             yaw = p.getEulerFromQuaternion(orn)[2]
-            odo.update(self.dt, wv, ww, float(plant.state[2]), yaw)
+            odo.update(self.dt, *self._wheel_mean, float(plant.state[2]), yaw)
             t += self.dt
             self._history.append((t, pos[0], pos[1], yaw, odo.pose()))
         self._pose = (pos[0], pos[1], yaw)
@@ -279,17 +280,23 @@ class Simulation:
                 arriving.pop()
             arriving.append((at, v, w))
         dx = dy = th = 0.0
-        done = 0.0
-        if not arriving or arriving[0][0] > 1e-12:
-            end = arriving[0][0] if arriving else dt
-            dx, dy, th = plant.advance(end)
+        done = sum_v = sum_w = 0.0
+
+        def segment(length: float, command: tuple[float, float] | None) -> None:
+            nonlocal dx, dy, th, sum_v, sum_w
+            dx, dy, th = _compose(dx, dy, th, *plant.advance(length, command, 0.0))
             self.max_slip = max(self.max_slip, plant.max_slip)
-            done = end
+            sum_v += length * plant.mean_wheel_twist[0]
+            sum_w += length * plant.mean_wheel_twist[1]
+
+        if not arriving or arriving[0][0] > 1e-12:
+            done = arriving[0][0] if arriving else dt
+            segment(done, None)
         for i, (_at, v, w) in enumerate(arriving):
             end = arriving[i + 1][0] if i + 1 < len(arriving) else dt
-            dx, dy, th = _compose(dx, dy, th, *plant.advance(end - done, (v, w), 0.0))
-            self.max_slip = max(self.max_slip, plant.max_slip)
+            segment(end - done, (v, w))
             done = end
+        self._wheel_mean = (sum_v / dt, sum_w / dt)
         return dx, dy, th
 
     def pose(self) -> tuple[float, float, float]:
