@@ -1,5 +1,5 @@
-# Resolved configuration of this run; config hash 0ab16ed371ec3082bc0d1a909b56912d03cd29704e030894f91e39d411fcf820.
-# Written once when the run was created; every process of the run reads it.
+# The resolved config of the run that trained results/policies/adp.pt (runs/adp; source
+# configs/adp.yaml).
 run:
   name: adp
   seed: 0
@@ -14,6 +14,11 @@ env:
   decision_period: 0.25
   planner_rate: 20.0
   physics_rate: 60.0
+  plant: ideal
+  compute_time: model
+  compute_scale: 1.0
+  planner_acc_v: 20.0
+  planner_acc_w: 25.0
   max_decisions: 0
   timeout: 100.0
   laser_clip: 3.0
@@ -85,7 +90,7 @@ learner:
   checkpoint_every: 10000
   keep_checkpoints: 5
   state_every: 10240
-  max_updates: 200000
+  max_updates: 420000
   feature_extractor: pool_mlp
   feature_hidden: [256, 256]
   critic_hidden: [512, 256]
@@ -109,7 +114,7 @@ slurm:
   signal: USR1
   signal_seconds: 120
 local:
-  budget: 40m
+  budget: 2h
   actors: 1
   status_refresh: 30.0
 eval:
