@@ -40,15 +40,23 @@ def test_spread_ids_covers_the_range() -> None:
     assert sim_bench.spread_ids([5, 1, 3], 20) == [1, 3, 5]
 
 
-def test_plan_counters_add_the_core_clock(generated_worlds: Path) -> None:
+def test_the_planner_s_work_adds_the_core_clock(generated_worlds: Path) -> None:
+    """Planner.work (what sim_bench splits the planner time by, and what the barn plant's
+    latency model reads) adds every plan's counters; a cycle's share is a difference."""
     env = ADPNavEnv("dwa", "decremental", worlds=generated_worlds, system=False)
     try:
-        c = sim_bench.PlanCounters(env.controller.planner)
+        planner = env.controller.planner
         env.reset(seed=0, options={"world_id": 0})
+        before = planner.work.copy()
         env.step(env.mapping.initial_action())
-        assert c.plans == env.cycles_per_decision
-        assert c.grid_ns > 0 and c.core_ns > 0
-        assert c.grid_ns + c.core_ns < env.episode.planner_ns_total
+        w = planner.work.minus(before)
+        assert w.plans == env.cycles_per_decision and w.grid_builds == w.plans
+        assert w.samples == 400 * w.plans  # DWA's 20 x 20 window
+        assert w.rollout_steps > 0 and w.collision_checks > 0
+        assert w.grid_ns > 0 and w.ns > 0
+        assert w.grid_ns + w.ns < env.episode.planner_ns_total
+        last = env.episode.last
+        assert last is not None and last.work.plans == 1 and last.work.samples == 400
         assert np.isfinite(env.episode.planner_us_mean)
     finally:
         env.close()

@@ -127,7 +127,7 @@ def observations(x: np.ndarray, g: np.ndarray, t: int, prev: np.ndarray) -> np.n
     obs = np.zeros((e, observation_size(k)), np.float32)  # the scan part stays 0
     obs[:, SCAN_SIZE : SCAN_SIZE + k] = prev
     state = obs[:, SCAN_SIZE + k :]
-    assert state.shape[1] == STATE_SIZE
+    assert state.shape[1] == STATE_SIZE["barn"]
     state[:, 0] = x
     state[:, 1] = g
     state[:, 2] = 0.5 * (g - x)

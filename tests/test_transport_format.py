@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from adp.envs.observation import observation_size
 from adp.errors import TransportError
 from adp.fileio import is_temp
 from adp.transport import (
@@ -94,7 +95,7 @@ def test_summary_fields(tmp_path, ep):
         11,
         1234,
     )
-    assert (info.obs_dim, info.act_dim, info.length) == (731, 4, N)
+    assert (info.obs_dim, info.act_dim, info.length) == (observation_size(4), 4, N)
     assert info.episode_return == pytest.approx(float(np.sum(ep.reward, dtype=np.float64)))
     assert (info.success, info.collision, info.timeout) == (True, False, False)
     assert info.schedule_params == ("T", "N", "p", "alpha")
