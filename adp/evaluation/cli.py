@@ -116,19 +116,28 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="IDS",
         help="restrict to these world ids, e.g. 0,4,10-20 (for hard50: instead of the hard50 split)",
     )
+    add_robot_arguments(p, "a table shows one; default: the files' only one")
+    p.set_defaults(func=run_export)
+
+
+def add_robot_arguments(p: argparse.ArgumentParser, why: str) -> None:
+    """--plant and --compute-scale: select the runs of one robot (``select_robot``)."""
+    from typing import get_args
+
+    from adp.config.schema import Plant
+
     p.add_argument(
         "--plant",
-        choices=("barn", "ideal"),
+        choices=get_args(Plant),
         default=None,
-        help="only the runs on this robot (a table shows one; default: the files' only one)",
+        help=f"only the runs on this robot ({why})",
     )
     p.add_argument(
         "--compute-scale",
         type=float,
         default=None,
-        help="only the runs at this compute scale (barn plant)",
+        help="only the runs at this compute scale of the barn plant's latency",
     )
-    p.set_defaults(func=run_export)
 
 
 def hard50_ids() -> list[int]:

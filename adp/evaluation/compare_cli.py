@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Callable
 from pathlib import Path
 
-from adp.evaluation.cli import _float_list, _write_atomic
+from adp.evaluation.cli import _float_list, _write_atomic, add_robot_arguments
 
 _SUFFIX_FORMATS = {".md": "md", ".json": "json", ".csv": "csv"}
 
@@ -90,15 +90,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument("--seed", type=_seed, default=0, help="seed of the resampling (0)")
     p.add_argument("--confidence", type=_confidence, default=0.95, help="interval level (0.95)")
-    p.add_argument(
-        "--plant",
-        choices=("barn", "ideal"),
-        default=None,
-        help="only the runs on this robot (both rows must have run on one; default: any)",
-    )
-    p.add_argument(
-        "--compute-scale", type=float, default=None, help="only the runs at this compute scale"
-    )
+    add_robot_arguments(p, "both rows must have run on one; default: any")
     p.set_defaults(func=run_compare)
 
 

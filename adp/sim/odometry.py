@@ -3,7 +3,7 @@
 The BARN Jackal's stack reads ``/odometry/filtered``: robot_localization's EKF at 50 Hz
 (jackal_control robot_localization.yaml) fusing the diff-drive controller's wheel-odometry
 twist (vx, vy, vyaw) with the IMU's orientation and rates (hector_gazebo_ros_imu); nothing in
-it sees the true pose (README "The BARN robot").  This is that estimate, updated at every
+it sees the true pose (README "The robot: env.plant").  This is that estimate, updated at every
 physics step:
 
 - wheel odometry: the wheels' (v, w), which is the controller's output (the wheels follow it
@@ -31,7 +31,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class OdometryParams:
-    """Noise of the robot's odometry (README "The BARN robot" gives the sources)."""
+    """Noise of the robot's odometry (README "The robot: env.plant" gives the sources)."""
 
     wheel_v_sigma: float = 0.0
     """m/s: white noise of the wheel odometry's speed (0: Gazebo's joint states are exact)."""
