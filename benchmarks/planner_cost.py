@@ -9,7 +9,9 @@ the core counted (adp.planning.planners.Work: plans, samples, rollout steps, col
 scan-grid builds) and the core's own wall time for it.  A non-negative least-squares fit per
 kind gives microseconds per unit of each counter; the fit's R^2 and its relative errors per
 cycle are reported.  ``--write-model`` writes the constants to adp/data/compute_model.json,
-which the barn plant's default ``compute_time: model`` reads (adp.sim.latency).
+which the barn plant's default ``compute_time: model`` reads (adp.sim.latency).  As the
+floor of any such model, the same plan (one scan, one schedule, one seed) is also timed 300
+times per planner: the spread of identical work is timing noise that no counter can explain.
 
 Run it on a quiet machine: the model is this machine's timing, and the file names it.
 
@@ -84,6 +86,36 @@ def collect(kind: str, wdir: Path, worlds: list[int], cycles: int, seed: int) ->
     return np.asarray(rows, dtype=np.float64)
 
 
+def repeat_spread(kind: str, repeats: int = 300) -> dict[str, float]:
+    """The core's time for one and the same plan, `repeats` times: its median and p10-p90."""
+    from adp.planning.planners import make_planner
+    from adp.planning.scan import Scan
+    from adp.planning.schedules import ddp
+    from adp.sim import laser
+
+    rng = np.random.default_rng(0)
+    ranges = np.full(laser.N_BEAMS, laser.RANGE_MAX)
+    ranges[300:420] = rng.uniform(0.8, 2.0, 120)  # an obstacle ahead
+    scan = Scan(
+        ranges=ranges,
+        angle_min=laser.ANGLE_MIN,
+        angle_increment=(laser.ANGLE_MAX - laser.ANGLE_MIN) / (laser.N_BEAMS - 1),
+        range_min=laser.RANGE_MIN,
+        range_max=laser.RANGE_MAX,
+    )
+    planner = make_planner(kind, seed=0)
+    dts = ddp(2.0, 20, 1.7)
+    us = []
+    for i in range(repeats + 20):
+        planner.reset(0)
+        r = planner.plan(scan, (2.0, 0.3), (1.0, 0.0), dts, max_speed=1.5)
+        if i >= 20:  # warm
+            us.append((r.counters.ns + r.counters.grid_build_ns) / 1e3)
+    p10, p50, p90 = np.percentile(us, [10, 50, 90])
+    return {"median_us": float(p50), "p10_us": float(p10), "p90_us": float(p90),
+            "spread_p10_p90_of_median": float((p90 - p10) / p50)}  # fmt: skip
+
+
 def fit(data: np.ndarray) -> dict[str, Any]:
     """NNLS of the measured microseconds on the work columns; the fit's quality."""
     a, y = data[:, : len(COLUMNS)], data[:, len(COLUMNS)]
@@ -135,11 +167,13 @@ def main(argv: list[str] | None = None) -> int:
         data = collect(kind, wdir, worlds, args.cycles, args.seed)
         kinds[kind] = fit(data)
         k = kinds[kind]
+        k["same_plan_repeated"] = repeat_spread(kind)
         print(
             f"{kind:9s} {k['cycles']} cycles: measured median {k['measured_us_median']:.0f} us "
             f"(p95 {k['measured_us_p95']:.0f}), model median {k['modelled_us_median']:.0f} us, "
             f"R^2 {k['r2']:.3f}, |error| median {k['relative_error_median']:.1%} "
-            f"p90 {k['relative_error_p90']:.1%}",
+            f"p90 {k['relative_error_p90']:.1%}; the same plan repeated: p10-p90 "
+            f"{k['same_plan_repeated']['spread_p10_p90_of_median']:.0%} of its median",
             flush=True,
         )
     load1 = os.getloadavg()
