@@ -219,9 +219,9 @@ class Actor:
             foxglove=cfg.transport.foxglove,
             compression=cfg.transport.compression,
         )
-        self.episode = index + 1  # never reuse an index, even if this episode is discarded
-        self._beat("running", policy_version=policy.version)
-        try:
+        try:  # from here a stop signal discards the temporary file the writer opened
+            self.episode = index + 1  # never reuse an index, even if this episode is discarded
+            self._beat("running", policy_version=policy.version)
             obs, info = env.reset(seed=seed, options={"world_id": world_id, "max_speed": speed})
             ret = 0.0
             while True:
