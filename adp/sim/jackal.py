@@ -42,6 +42,12 @@ LASER_Z = 0.3
 """Height of the laser plane above the ground (m); hits the 1 m cylinders, clears the chassis."""
 
 
+def laser_pose(pose: tuple[float, float, float]) -> tuple[float, float, float]:
+    """(x, y, heading) of the laser in the world frame for the base at `pose` (x, y, yaw)."""
+    x, y, yaw = pose
+    return (x + LASER_OFFSET_X * math.cos(yaw), y + LASER_OFFSET_X * math.sin(yaw), yaw)
+
+
 def load(client: int) -> int:
     """Load the Jackal into `client` at the origin; return its body id."""
     body = int(

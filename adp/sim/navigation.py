@@ -193,9 +193,7 @@ class Navigator:
 
     def observe(self, ranges: np.ndarray, pose: tuple[float, float, float], t: float) -> None:
         """Integrate a scan taken at `pose` and replan the global path when due."""
-        x, y, yaw = pose
-        lx = x + jackal.LASER_OFFSET_X * math.cos(yaw)
-        ly = y + jackal.LASER_OFFSET_X * math.sin(yaw)
+        x, y, _ = pose
         t0 = time.perf_counter_ns()
         self.map.update(
             ranges,
@@ -203,7 +201,7 @@ class Navigator:
             LASER_INCREMENT,
             laser.RANGE_MIN,
             laser.RANGE_MAX,
-            (lx, ly, yaw),
+            jackal.laser_pose(pose),
         )
         t1 = time.perf_counter_ns()
         self.map_ns += t1 - t0

@@ -29,15 +29,15 @@ contact points at (+-a, +-b) about the centre of mass, 1.009 for the Jackal.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Literal, get_args
+from typing import get_args
 
 import numpy as np
 
 from adp import _core
+from adp.config.schema import Plant
 from adp.sim import drive
 
-PlantName = Literal["barn", "ideal"]
-PLANTS: tuple[str, ...] = get_args(PlantName)
+PLANTS: tuple[str, ...] = get_args(Plant)
 
 GRAVITY = 9.81
 WHEELBASE = 0.262
@@ -141,8 +141,8 @@ class BarnPlantParams:
         return asdict(self)
 
 
-_STATE = 8
 _AGE = 7
+"""Index of the command's age in the core's state vector (adp/csrc/plant.h ADP_PS_AGE)."""
 
 
 class BarnPlant:
@@ -151,7 +151,7 @@ class BarnPlant:
     def __init__(self, params: BarnPlantParams | None = None) -> None:
         self.params = params or BarnPlantParams()
         self._p = self.params.vector()
-        self.state = np.zeros(_STATE)
+        self.state = np.zeros(_core.PLANT_NSTATE)
         self._out = np.zeros(6)
         self.max_slip = 0.0
         """Largest contact slip speed (m/s) of the last advance."""

@@ -240,9 +240,9 @@ class Simulation:
         self._pose = None
         t0 = time.perf_counter_ns()
         pos, orn = p.getBasePositionAndOrientation(r, physicsClientId=c)
+        yaw = p.getEulerFromQuaternion(orn)[2]
         t = self.sim_time
         for _ in range(n):
-            yaw = p.getEulerFromQuaternion(orn)[2]
             dx, dy, dyaw = self._advance_plant(t, self.dt)
             cy, sy = math.cos(yaw), math.sin(yaw)
             (_, _, vz), _ = p.getBaseVelocity(r, physicsClientId=c)
@@ -326,12 +326,7 @@ class Simulation:
 
     def laser_origin(self) -> tuple[float, float, float]:
         """(x, y, heading) of the laser in the world frame."""
-        x, y, yaw = self.pose()
-        return (
-            x + jackal.LASER_OFFSET_X * math.cos(yaw),
-            y + jackal.LASER_OFFSET_X * math.sin(yaw),
-            yaw,
-        )
+        return jackal.laser_pose(self.pose())
 
     def scan(self) -> np.ndarray:
         """A noisy 720-beam scan, float64 (720,), see adp.sim.laser for its conventions."""
@@ -362,8 +357,7 @@ class Simulation:
         if self._scan is None or self._scan[0] != ts:
             t0 = time.perf_counter_ns()
             x, y, h, est = self._at(ts)
-            off = jackal.LASER_OFFSET_X
-            ranges = self.laser.scan(x + off * math.cos(h), y + off * math.sin(h), h, self.rng)
+            ranges = self.laser.scan(*jackal.laser_pose((x, y, h)), self.rng)
             self._scan = (ts, ranges, est)
             self.laser_ns += time.perf_counter_ns() - t0
         return self._scan
