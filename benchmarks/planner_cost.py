@@ -75,7 +75,7 @@ def collect(kind: str, wdir: Path, worlds: list[int], cycles: int, seed: int) ->
                 for _ in range(env.cycles_per_decision):
                     info = env.episode.cycle(choice.dts)
                     w = info.work
-                    rows.append([*(getattr(w, c) for c in COLUMNS), (w.ns + w.grid_ns) / 1e3])
+                    rows.append([*(getattr(w, c) for c in COLUMNS), w.core_ns / 1e3])
                     if env.episode.outcome.done:
                         done = True
                         break
@@ -89,20 +89,14 @@ def collect(kind: str, wdir: Path, worlds: list[int], cycles: int, seed: int) ->
 def repeat_spread(kind: str, repeats: int = 300) -> dict[str, float]:
     """The core's time for one and the same plan, `repeats` times: its median and p10-p90."""
     from adp.planning.planners import make_planner
-    from adp.planning.scan import Scan
     from adp.planning.schedules import ddp
     from adp.sim import laser
+    from adp.sim.navigation import make_scan
 
     rng = np.random.default_rng(0)
     ranges = np.full(laser.N_BEAMS, laser.RANGE_MAX)
     ranges[300:420] = rng.uniform(0.8, 2.0, 120)  # an obstacle ahead
-    scan = Scan(
-        ranges=ranges,
-        angle_min=laser.ANGLE_MIN,
-        angle_increment=(laser.ANGLE_MAX - laser.ANGLE_MIN) / (laser.N_BEAMS - 1),
-        range_min=laser.RANGE_MIN,
-        range_max=laser.RANGE_MAX,
-    )
+    scan = make_scan(ranges)
     planner = make_planner(kind, seed=0)
     dts = ddp(2.0, 20, 1.7)
     us = []

@@ -21,8 +21,8 @@ from pathlib import Path
 
 from adp.config import Config, default_config, load_config
 from adp.errors import EvaluationError
-from adp.evaluation.episode import policy_run_config
-from adp.evaluation.runner import EvalPlan, pending, plant_of
+from adp.evaluation.episode import plant_of, policy_run_config
+from adp.evaluation.runner import EvalPlan, pending
 from adp.methods import get_method
 from cluster.paths import check_job_path
 from cluster.render import WORLD_ID, Argv, ShellVar, adp_launcher

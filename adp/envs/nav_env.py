@@ -135,9 +135,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         # The planners' model: the unicycle with the controller's limits (env.planner_acc_*:
         # lower them to study the mismatch with the barn plant's traction).
         limits = replace(RobotLimits(), acc_v=cfg.planner_acc_v, acc_w=cfg.planner_acc_w)
-        self.controller = make_controller(
-            cfg.planner, system=self.system, seed=seed, limits=limits
-        )
+        self.controller = make_controller(cfg.planner, system=self.system, seed=seed, limits=limits)
         latency = None
         if cfg.plant == "barn":
             latency = Latency(cfg.planner, cfg.compute_time, cfg.compute_scale)

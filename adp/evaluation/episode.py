@@ -111,6 +111,12 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
     return PolicySource(runner, str(policy), meta.version)
 
 
+def plant_of(env: EnvConfig | None) -> tuple[str, float]:
+    """(plant, compute scale) that runs in `env` record (the scale is 1 on the ideal plant)."""
+    c = env or EnvConfig()
+    return c.plant, float(c.compute_scale) if c.plant == "barn" else 1.0
+
+
 def make_env(
     method: Method,
     worlds: str | Path,
@@ -190,6 +196,7 @@ def run_episode(
     o = ep.outcome
     # Running out of decisions is a timeout by the BARN rules.
     timeout = o.timeout or (not o.success and not o.collision)
+    plant, scale = plant_of(env.cfg)
     rec = RunRecord(
         method=method.name,
         world_dir=world_dir_name,
@@ -207,8 +214,8 @@ def run_episode(
         policy_path=source.path,
         policy_version=source.version,
         software_version=__version__,
-        plant=env.cfg.plant,
-        compute_scale=float(env.cfg.compute_scale) if env.cfg.plant == "barn" else 1.0,
+        plant=plant,
+        compute_scale=scale,
         latency_ms_mean=1e3 * ep.latency_mean,
     )
     return EpisodeResult(

@@ -24,7 +24,7 @@ from typing import Any, TextIO
 
 from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.errors import EvaluationError
-from adp.evaluation.episode import make_env, policy_source, run_episode
+from adp.evaluation.episode import make_env, plant_of, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
 from adp.evaluation.workers import WorkerPool
@@ -178,12 +178,6 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
         if key not in done:
             todo.append((w, s, seed))
     return todo, len(plan.tasks()) - len(todo)
-
-
-def plant_of(env: EnvConfig | None) -> tuple[str, float]:
-    """(plant, compute scale) that runs in `env` record (the scale is 1 on the ideal plant)."""
-    c = env or EnvConfig()
-    return c.plant, float(c.compute_scale) if c.plant == "barn" else 1.0
 
 
 def _policy_version(plan: EvalPlan) -> int | None:

@@ -61,6 +61,11 @@ class Work:
     grid_ns: int = 0
     """Wall time of the scan-grid builds (ns)."""
 
+    @property
+    def core_ns(self) -> int:
+        """Wall time of the core's plans and grid builds together (ns)."""
+        return self.ns + self.grid_ns
+
     def copy(self) -> Work:
         return replace(self)
 

@@ -89,4 +89,4 @@ class Latency:
         """Latency (s) of a cycle that did `work`."""
         if self.model is not None:
             return self.scale * self.model.us(work) * 1e-6
-        return self.scale * (work.ns + work.grid_ns) * 1e-9
+        return self.scale * work.core_ns * 1e-9
