@@ -119,16 +119,13 @@ it.  They touch neither the transitions nor the learner's state, so raising ``ma
 extends a run that has stopped; every other difference is refused."""
 
 
-def changed_keys(old: Config, new: Config) -> list[str]:
-    """The flat keys (``section.key``) whose values differ between two configs."""
+def config_differences(old: Config, new: Config, skip: frozenset[str] = frozenset()) -> list[str]:
+    """``key: old -> new`` for every value that differs between two configs, but for the
+    flat keys (``section.key``) in `skip`."""
     a, b = _flat(config_to_data(old)), _flat(config_to_data(new))
-    return [k for k in a if a.get(k) != b.get(k)]
-
-
-def config_differences(old: Config, new: Config) -> list[str]:
-    """``key: old -> new`` for every value that differs between two configs."""
-    a, b = _flat(config_to_data(old)), _flat(config_to_data(new))
-    return [f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in a if a.get(k) != b.get(k)]
+    return [
+        f"{k}: {a.get(k)!r} -> {b.get(k)!r}" for k in a if a.get(k) != b.get(k) and k not in skip
+    ]
 
 
 class RunDir:
@@ -171,16 +168,15 @@ class RunDir:
         except FileExistsError:
             existing = run.load_config()
             if config_hash(existing) != digest:
-                fixed = [k for k in changed_keys(existing, config) if k not in RESUMABLE_KEYS]
-                diff = config_differences(existing, config)
+                fixed = config_differences(existing, config, skip=RESUMABLE_KEYS)
                 if fixed:
-                    diff = [d for d in diff if d.split(":", 1)[0] in fixed]
-                    shown = "; ".join(diff[:10]) + ("; ..." if len(diff) > 10 else "")
+                    shown = "; ".join(fixed[:10]) + ("; ..." if len(fixed) > 10 else "")
                     raise RunDirError(
                         f"{run.path}: the run directory already holds a different configuration "
-                        f"({len(diff)} values differ: {shown}); use a new run directory (only "
+                        f"({len(fixed)} values differ: {shown}); use a new run directory (only "
                         f"{', '.join(sorted(RESUMABLE_KEYS))} may change on resume)"
                     ) from None
+                diff = config_differences(existing, config)
                 run._record_change(config_hash(existing), digest, diff)
                 atomic_write_text(run.config_path, text)
         run._config = config
