@@ -1,7 +1,7 @@
 """Ingestion rate of transition files: MCAP (adp.transport) against one pickle per episode.
 
 Writes synthetic 200-step episodes (730 observation values: 726 + 4, ADPNav's layout when this
-was measured; it is 727 + 4 now) in each format into a temporary directory, reads them all
+was measured; it is 728 + 4 on the barn plant now) in each format into a temporary directory, reads them all
 once so they sit in the page cache, then measures, as medians over repeated passes over all files:
 
 - ``arrays``:  file -> stacked numpy arrays (obs, next_obs, action, reward, terminated,

@@ -20,7 +20,7 @@ The transition block (all little-endian) is a 32-byte header followed by columns
            4  uint16  schema version (1)
            6  uint16  reserved, 0
            8  uint32  n          number of transitions (>= 1)
-          12  uint32  obs_dim    observation size (727 + action size for ADPNav)
+          12  uint32  obs_dim    observation size (ADPNav: 728 + k on the barn plant, 727 + k on ideal)
           16  uint32  act_dim    action size k
           20  uint32  n_params   number of schedule parameters P (4 for (T, N, p, alpha), or 0)
           24  uint32  max_knots  width K of the dt-list column (0 when no dt list is recorded)
