@@ -1,0 +1,225 @@
+"""Issue 14's report on the barn baselines: Table I speed by speed beside the paper's and the
+ideal plant's, the planning latency per method, and whether uniform dt and DDP differ.
+
+Reads the committed baseline runs of both robots (``benchmarks/baselines.sh``) and the paper's
+Table I as printed (``benchmarks/data/paper_table1.csv``), and writes
+``results/tables/baselines_vs_paper.md`` (markdown for the README) and
+``results/tables/baselines_vs_paper.json``.  Every cell of ours is the paper's protocol as
+``adp export`` applies it (adp.evaluation.protocol.summarize); the uniform-vs-DDP differences
+are paired per world with percentile bootstrap intervals (adp.evaluation.paired, as
+``adp compare``).
+
+    .venv/bin/python benchmarks/barn_report.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PAIRS = (("DWA", "DWA-DDP"), ("MPPI", "MPPI-DDP"), ("Log-MPPI", "Log-MPPI-DDP"))
+"""(uniform dt, DDP schedule) on one planner."""
+COLUMNS = (
+    ("success_pct", "success %", 100.0, 1),
+    ("collision_pct", "collision %", 100.0, 1),
+    ("avg_time_s", "time s", 1.0, 1),
+    ("avg_score", "score", 1.0, 3),
+)
+
+
+def read_paper(path: Path) -> dict[tuple[str, float], dict[str, float]]:
+    rows = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    out = {}
+    for r in csv.DictReader(rows):
+        out[(r["method"], float(r["max_speed"]))] = {
+            k: float(v) for k, v in r.items() if k not in ("method", "max_speed")
+        }
+    return out
+
+
+def ours(path: Path, plant: str) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
+    """Per (method, speed) the protocol's cells, in the paper's units; and the records."""
+    from adp.evaluation.protocol import drop_duplicates, summarize
+    from adp.evaluation.results_file import read_records
+
+    records = [r for r in drop_duplicates(read_records(path)) if r.plant == plant]
+    cells = {}
+    for (method, speed), c in summarize(records).items():
+        m = c.metrics
+        cells[(method, speed)] = {
+            "success_pct": 100.0 * m.success,
+            "collision_pct": 100.0 * m.collision,
+            "timeout_pct": 100.0 * m.timeout,
+            "avg_time_s": m.time_s,
+            "avg_score": m.score,
+            "n_worlds": c.n_worlds,
+            "runs_per_world": c.runs_per_world[0],
+        }
+    return cells, records
+
+
+def latency(records: list[Any]) -> dict[str, dict[str, float]]:
+    """Per method: the median and the largest of the runs' mean planning latency (ms per
+    cycle), over every speed."""
+    by: dict[str, list[float]] = {}
+    for r in records:
+        if r.latency_ms_mean is not None:
+            by.setdefault(r.method, []).append(float(r.latency_ms_mean))
+    return {
+        m: {"median_ms": statistics.median(v), "max_ms": max(v), "runs": len(v)}
+        for m, v in sorted(by.items())
+    }
+
+
+def uniform_vs_ddp(records: list[Any], speeds: list[float]) -> list[dict[str, Any]]:
+    """Per planner and speed, uniform dt (A) against the DDP schedule (B), as adp compare."""
+    from adp.evaluation.paired import compare, row_name, to_jsonable
+
+    rows = {row_name(r) for r in records}
+    out = []
+    for uniform, ddp in PAIRS:
+        if uniform not in rows or ddp not in rows:
+            continue
+        doc = to_jsonable(compare(records, uniform, ddp, speeds=speeds))
+        for sp in doc["speeds"]:
+            out.append(
+                {
+                    "uniform": uniform,
+                    "ddp": ddp,
+                    "max_speed": sp["max_speed"],
+                    "n_worlds": sp["n_worlds"],
+                    **{m["metric"]: m for m in sp["metrics"]},
+                }
+            )
+    return out
+
+
+def _fmt(v: float | None, digits: int) -> str:
+    return "–" if v is None or math.isnan(v) else f"{v:.{digits}f}"
+
+
+def markdown(
+    paper: dict[tuple[str, float], dict[str, float]],
+    barn: dict[tuple[str, float], dict[str, float]],
+    ideal: dict[tuple[str, float], dict[str, float]],
+    lat: dict[str, dict[str, float]],
+    pairs: list[dict[str, Any]],
+) -> str:
+    speeds = sorted({s for _, s in barn})
+    methods = [m for m in dict.fromkeys(m for m, _ in sorted(barn, key=lambda k: k[0]))]
+    order = ["DWA", "DWA-DDP", "MPPI", "MPPI-DDP", "Log-MPPI", "Log-MPPI-DDP", "DDP"]
+    methods = [m for m in order if m in methods] + [m for m in methods if m not in order]
+    runs = min(int(c["runs_per_world"]) for c in barn.values())
+    lines = []
+    for s in speeds:
+        lines.append(
+            f"**{s:.1f} m/s** (barn: this project on the BARN robot; ideal: on the "
+            "planner's own model; paper: Table I)"
+        )
+        lines.append("")
+        head = ["Method"]
+        for _, name, _, _ in COLUMNS:
+            head += [f"{name} barn", "ideal", "paper"]
+        lines.append("| " + " | ".join(head) + " |")
+        lines.append("|:--" + "|--:" * (len(head) - 1) + "|")
+        for m in methods:
+            cells = [m]
+            for key, _, _, digits in COLUMNS:
+                for src in (barn, ideal, paper):
+                    row = src.get((m, s))
+                    cells.append(_fmt(None if row is None else row[key], digits))
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    from adp.evaluation.protocol import trim_count
+
+    t = trim_count(runs)
+    lines.append(
+        f"Ours: the 225 test worlds, {runs} runs per world, the {t} best and {t} worst of "
+        "each world dropped (the paper: 20 runs, 5 and 5 dropped); a failed run counts 50 s "
+        "in the time. The paper has no uniform-dt rows in Table I (–)."
+    )
+    lines.append("")
+    lines.append(
+        "**Planning latency on the barn plant** (ms from scan to command per cycle, "
+        "the deterministic model of the C core's counters at compute scale 1: the "
+        "median and the largest of the runs' means)"
+    )
+    lines.append("")
+    lines.append("| Method | median ms | max ms | runs |")
+    lines.append("|:--|--:|--:|--:|")
+    for m in methods:
+        if m in lat:
+            d = lat[m]
+            lines.append(f"| {m} | {d['median_ms']:.2f} | {d['max_ms']:.2f} | {d['runs']} |")
+    lines.append("")
+    if pairs:
+        lines.append(
+            "**Uniform dt against the DDP schedule on the barn plant**, paired per "
+            "world (A − B, 95 % percentile bootstrap over worlds; a failed run counts "
+            "50 s in the time)"
+        )
+        lines.append("")
+        lines.append(
+            "| A − B | m/s | score Δ [95 % CI] | success Δ (points) [95 % CI] | "
+            "time Δ (s) [95 % CI] |"
+        )
+        lines.append("|:--|--:|--:|--:|--:|")
+        for p in pairs:
+            cells = [f"{p['uniform']} − {p['ddp']}", f"{p['max_speed']:.1f}"]
+            for key, digits in (("score", 4), ("success_pct", 2), ("time_s", 2)):
+                m = p[key]
+                lo, hi = m["ci"]
+                cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--barn", type=Path, default=ROOT / "results/eval/baselines_barn.jsonl.gz")
+    ap.add_argument("--ideal", type=Path, default=ROOT / "results/eval/baselines_ideal.jsonl.gz")
+    ap.add_argument("--paper", type=Path, default=ROOT / "benchmarks/data/paper_table1.csv")
+    ap.add_argument("--out", type=Path, default=ROOT / "results/tables/baselines_vs_paper")
+    args = ap.parse_args(argv)
+    paper = read_paper(args.paper)
+    barn, barn_records = ours(args.barn, "barn")
+    ideal, _ = ours(args.ideal, "ideal")
+    if not barn:
+        raise SystemExit(f"{args.barn}: no runs on the barn plant")
+    lat = latency(barn_records)
+    pairs = uniform_vs_ddp(barn_records, sorted({s for _, s in barn}))
+    text = markdown(paper, barn, ideal, lat, pairs)
+    from bench_io import write_result
+
+    from adp.fileio import atomic_write_text
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out.with_suffix(".md"), text + "\n")
+    print(text)
+
+    def keyed(d: dict[tuple[str, float], dict[str, float]]) -> list[dict[str, Any]]:
+        return [{"method": m, "max_speed": s, **v} for (m, s), v in sorted(d.items())]
+
+    write_result(
+        args.out.with_suffix(".json"),
+        {
+            "benchmark": "barn_report",
+            "barn": keyed(barn),
+            "ideal": keyed(ideal),
+            "paper": keyed(paper),
+            "latency_ms": lat,
+            "uniform_vs_ddp": pairs,
+        },
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

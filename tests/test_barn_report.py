@@ -1,0 +1,73 @@
+"""benchmarks/barn_report.py: the barn-vs-paper report reads both robots' runs and the paper's
+table and says what they hold (cells per the protocol, latency per method, paired
+uniform-vs-DDP differences)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from adp.evaluation.records import RunRecord
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import barn_report  # noqa: E402
+
+
+def _run(method: str, world: int, seed: int, plant: str, success: bool, latency: float) -> str:
+    return RunRecord(
+        method=method,
+        world_dir="barn",
+        world_id=world,
+        max_speed=1.5,
+        seed=seed,
+        success=success,
+        collision=not success,
+        timeout=False,
+        time_s=10.0 if success else 4.0,
+        optimal_time_s=5.0,
+        score=0.5 if success else 0.0,
+        planner_us_mean=300.0,
+        planner_us_max=900.0,
+        policy_path=None,
+        policy_version=None,
+        software_version="test",
+        plant=plant,
+        compute_scale=1.0,
+        latency_ms_mean=latency if plant == "barn" else 0.0,
+    ).to_json()
+
+
+def test_report_cells_latency_and_pairs(tmp_path: Path) -> None:
+    barn, ideal = tmp_path / "barn.jsonl", tmp_path / "ideal.jsonl"
+    lines = []
+    for w in range(4):
+        for seed in range(4):
+            lines.append(_run("MPPI", w, seed, "barn", True, 0.3))
+            # MPPI-DDP fails in world 0 every time: the paired success difference is +25 points.
+            lines.append(_run("MPPI-DDP", w, seed, "barn", w != 0, 0.5))
+    barn.write_text("\n".join(lines) + "\n")
+    ideal.write_text(_run("MPPI-DDP", 0, 0, "ideal", True, 0.0) + "\n")
+    paper = tmp_path / "paper.csv"
+    paper.write_text(
+        "# test\nmethod,max_speed,success_pct,avg_time_s,avg_score,collision_pct,timeout_pct\n"
+        "MPPI-DDP,1.5,90.54,12.11,0.453,9.32,0.15\n"
+    )
+    out = tmp_path / "report"
+    assert (
+        barn_report.main(
+            ["--barn", str(barn), "--ideal", str(ideal), "--paper", str(paper), "--out", str(out)]
+        )
+        == 0
+    )
+    doc = json.loads(out.with_suffix(".json").read_text())
+    cells = {(c["method"], c["max_speed"]): c for c in doc["barn"]}
+    assert cells[("MPPI-DDP", 1.5)]["success_pct"] == 75.0
+    assert cells[("MPPI", 1.5)]["success_pct"] == 100.0
+    assert doc["latency_ms"]["MPPI-DDP"]["median_ms"] == 0.5
+    (pair,) = doc["uniform_vs_ddp"]
+    assert (pair["uniform"], pair["ddp"], pair["n_worlds"]) == ("MPPI", "MPPI-DDP", 4)
+    assert pair["success_pct"]["mean_diff"] == 25.0
+    md = out.with_suffix(".md").read_text()
+    assert "| MPPI-DDP | 75.0 | 100.0 | 90.5 |" in md
+    assert "| MPPI | 100.0 | – | – |" in md
