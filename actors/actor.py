@@ -218,6 +218,7 @@ class Actor:
             max_knots=64,
             foxglove=cfg.transport.foxglove,
             compression=cfg.transport.compression,
+            laser_offset_x=self.env.laser_x,
         )
         try:  # from here a stop signal discards the temporary file the writer opened
             self.episode = index + 1  # never reuse an index, even if this episode is discarded

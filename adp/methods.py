@@ -15,7 +15,7 @@ from typing import Literal
 
 from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
 from adp.planning.planners import make_planner
-from adp.planning.settings import RobotLimits
+from adp.planning.settings import GridSettings, RobotLimits
 from adp.sim.navigation import Controller, PlannerController
 
 ScheduleSource = Literal["uniform", "ddp", "policy"]
@@ -67,11 +67,18 @@ def get_method(name: str) -> Method:
 
 
 def make_controller(
-    planner: str, *, system: bool, seed: int = 0, limits: RobotLimits | None = None
+    planner: str,
+    *,
+    system: bool,
+    seed: int = 0,
+    limits: RobotLimits | None = None,
+    laser_x: float | None = None,
 ) -> Controller:
     """The local controller: the plain planner, or the standalone system's mode machine;
-    ``limits`` is the planner's robot model (default: the Jackal controller's limits)."""
-    p = make_planner(planner, seed=seed, limits=limits)
+    ``limits`` is the planner's robot model (default: the Jackal controller's limits),
+    ``laser_x`` where the laser sits ahead of the base (default: GridSettings' sensor_x)."""
+    grid = GridSettings() if laser_x is None else GridSettings(sensor_x=float(laser_x))
+    p = make_planner(planner, seed=seed, limits=limits, grid=grid)
     if system:
         from adp.sim.ddp_system import DDPSystem
 

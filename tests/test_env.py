@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import math
 import resource
 
 import gymnasium as gym
@@ -41,7 +42,13 @@ def test_obstacle_term_equals_the_rule_on_the_clearance(generated_worlds) -> Non
         env.reset(seed=0)
         r = env.cfg.reward
         rng = np.random.default_rng(2)
-        bound = nav_env._LASER_TO_FOOTPRINT + r.obstacle_distance
+        corners = [
+            math.hypot(sx * nav_env.HALF_LENGTH - env.laser_x, sy * nav_env.HALF_WIDTH)
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+        ]
+        assert env._laser_to_footprint == pytest.approx(max(corners), abs=1e-12)
+        bound = env._laser_to_footprint + r.obstacle_distance
         applied = 0
         for case in range(300):
             ranges = rng.uniform(0.1, 3.0, laser.N_BEAMS)

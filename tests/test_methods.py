@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -66,22 +68,27 @@ def test_a_repeated_action_reuses_its_schedule() -> None:
     assert m.schedule(a).params == first.params  # and back
 
 
-def test_obstacle_term_shortcut_bound() -> None:
+@pytest.mark.parametrize("plant", ["barn", "ideal"])
+def test_obstacle_term_shortcut_bound(plant: str) -> None:
     """nav_env skips the clearance when the nearest reading is beyond the laser's reach of the
-    footprint plus d0: every point so far out is farther than d0 from the footprint."""
+    footprint plus d0: every point so far out is farther than d0 from the footprint, on
+    either plant's laser (behind the base centre on ideal, ahead of it on barn)."""
     from adp.envs import nav_env
     from adp.sim import jackal
 
+    x = jackal.laser_offset_x(plant)
+
     def clearance(r: float, a: np.ndarray) -> np.ndarray:
-        px, py = jackal.LASER_OFFSET_X + r * np.cos(a), r * np.sin(a)
+        px, py = x + r * np.cos(a), r * np.sin(a)
         dx = np.maximum(np.abs(px) - nav_env.HALF_LENGTH, 0.0)
         dy = np.maximum(np.abs(py) - nav_env.HALF_WIDTH, 0.0)
         return np.hypot(dx, dy)
 
     a = np.linspace(-np.pi, np.pi, 20001)
-    reach = nav_env._LASER_TO_FOOTPRINT
+    reach = nav_env.laser_to_footprint(x)
     assert (clearance(reach + 1e-6, a) > 0.0).all()  # beyond the reach: off the footprint
-    corner = np.arctan2(nav_env.HALF_WIDTH, nav_env.HALF_LENGTH - jackal.LASER_OFFSET_X)
+    far_end = -math.copysign(nav_env.HALF_LENGTH, x)  # the corners at the other end
+    corner = np.arctan2(nav_env.HALF_WIDTH, far_end - x)
     assert clearance(reach - 1e-6, np.array([corner]))[0] == 0.0  # and the bound is tight
 
 

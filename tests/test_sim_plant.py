@@ -231,6 +231,41 @@ def test_the_barn_scan_is_the_laser_s_last_tick(sim: Simulation) -> None:
     assert age == 0.0 and est == pytest.approx((*OPEN, 1.0))
 
 
+def test_the_barn_laser_sits_on_the_front_mount() -> None:
+    """BARN's JACKAL_LASER_OFFSET (-0.065 m) is applied from the front mount, 0.120 m ahead
+    of the base: the barn laser is 0.055 m ahead of the base centre; the ideal plant keeps the
+    old -0.065 m.  The scan, the map and the planners all take it from there."""
+    from adp.config.schema import EnvConfig
+    from adp.envs.nav_env import ADPNavEnv
+    from adp.methods import make_controller
+    from adp.sim import jackal
+    from adp.sim.navigation import Episode, NavSettings
+
+    assert jackal.laser_offset_x("barn") == pytest.approx(0.055, abs=1e-12)
+    assert jackal.laser_offset_x("ideal") == -0.065
+    grid = np.zeros((30, 30), dtype=np.int64)
+    grid[0] = grid[-1] = 1
+    for plant, x in (("barn", 0.055), ("ideal", -0.065)):
+        with Simulation(plant=plant) as s:
+            s.load_world(grid)
+            s.reset(pose=(*OPEN, 0.0), seed=0)
+            origin = s.laser_origin()
+            assert origin[0] - OPEN[0] == pytest.approx(x, abs=1e-6)
+            assert origin[1] == pytest.approx(OPEN[1], abs=1e-6)
+            with pytest.raises(ValueError, match="laser sits"):
+                Episode(s, make_controller("dwa", system=False), NavSettings(laser_x=-x))
+            with pytest.raises(ValueError, match="GridSettings.sensor_x"):
+                Episode(s, make_controller("dwa", system=False, laser_x=-x))
+    for plant, x in (("barn", 0.055), ("ideal", -0.065)):
+        env = ADPNavEnv("dwa", "decremental", config=EnvConfig(plant=plant))
+        try:
+            assert env.nav.laser_x == pytest.approx(x, abs=1e-12)
+            assert env.controller.planner.config.grid.sensor_x == pytest.approx(x, abs=1e-12)
+            assert env.sim.laser_x == env.nav.laser_x
+        finally:
+            env.close()
+
+
 def test_a_command_arriving_inside_an_advance_of_the_core() -> None:
     """The core applies a command from the first substep that starts at or after its
     arrival, or, arriving in the last substep, from the end of the advance: none is lost."""

@@ -71,9 +71,13 @@ HALF_LENGTH, HALF_WIDTH = 0.254, 0.215
 """Footprint half extents (m) for the obstacle term's clearance."""
 _COS, _SIN = np.cos(laser.ANGLES), np.sin(laser.ANGLES)
 """Beam directions in the robot frame, for the obstacle term."""
-_LASER_TO_FOOTPRINT = math.hypot(HALF_LENGTH - jackal.LASER_OFFSET_X, HALF_WIDTH)
-"""The farthest point of the footprint from the laser (m): a scan point farther than this plus
-d0 from the laser is farther than d0 from the footprint."""
+
+
+def laser_to_footprint(laser_x: float) -> float:
+    """The farthest point of the footprint from a laser `laser_x` m ahead of the base centre
+    (m; the corners at the other end): a scan point farther than this plus d0 from the laser
+    is farther than d0 from the footprint."""
+    return math.hypot(HALF_LENGTH + abs(laser_x), HALF_WIDTH)
 
 
 class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -123,7 +127,11 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.world_ids = list(world_ids) if world_ids else world_ids_of(self.world_dir)
         cycles = cfg.decision_period * cfg.planner_rate
         self.cycles_per_decision = int(round(cycles))
+        self.laser_x = jackal.laser_offset_x(cfg.plant)
+        """Where the laser sits ahead of the base centre (m) on this plant."""
+        self._laser_to_footprint = laser_to_footprint(self.laser_x)
         self.nav = NavSettings(
+            laser_x=self.laser_x,
             planner_hz=cfg.planner_rate,
             max_speed=cfg.max_speed,
             timeout=cfg.timeout,
@@ -135,7 +143,9 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         # The planners' model: the unicycle with the controller's limits (env.planner_acc_*:
         # lower them to study the mismatch with the barn plant's traction).
         limits = replace(RobotLimits(), acc_v=cfg.planner_acc_v, acc_w=cfg.planner_acc_w)
-        self.controller = make_controller(cfg.planner, system=self.system, seed=seed, limits=limits)
+        self.controller = make_controller(
+            cfg.planner, system=self.system, seed=seed, limits=limits, laser_x=self.laser_x
+        )
         latency = None
         if cfg.plant == "barn":
             latency = Latency(cfg.planner, cfg.compute_time, cfg.compute_scale)
@@ -260,7 +270,8 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         checked first (the clearance costs far more)."""
         r = self.cfg.reward
         if not (
-            r.obstacle > 0 and self.episode.scan.min() <= _LASER_TO_FOOTPRINT + r.obstacle_distance
+            r.obstacle > 0
+            and self.episode.scan.min() <= self._laser_to_footprint + r.obstacle_distance
         ):
             return 0.0
         d = self._clearance()
@@ -273,7 +284,7 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         if not np.any(hit):
             return math.inf
         r = ranges[hit]
-        px = jackal.LASER_OFFSET_X + r * _COS[hit]
+        px = self.laser_x + r * _COS[hit]
         py = r * _SIN[hit]
         dx = np.maximum(np.abs(px) - HALF_LENGTH, 0.0)
         dy = np.maximum(np.abs(py) - HALF_WIDTH, 0.0)

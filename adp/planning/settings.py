@@ -99,7 +99,8 @@ class GridSettings:
     half_extent: float = 5.0
     """The grid covers [-half_extent, half_extent]^2 m around the base (>= horizon reach)."""
     sensor_x: float = -0.065
-    """Laser position on the robot, x (m; Jackal: about 0.065 m behind the base centre)."""
+    """Laser position on the robot, x (m): the ideal plant's default; the barn plant's laser
+    is 0.055 m ahead of the base centre (adp.sim.jackal.laser_offset_x)."""
     sensor_y: float = 0.0
     """Laser position on the robot, y (m)."""
     sensor_yaw: float = 0.0

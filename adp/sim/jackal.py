@@ -37,15 +37,31 @@ BOUND_RADIUS = 0.34
 pose and the wheels' angles: the chassis corners are 0.277 m out, a wheel's rim at most
 0.236 m (its centre) + 0.100 m (the diagonal of its radius and half-width)."""
 LASER_OFFSET_X = -0.065
-"""The laser sits this far ahead of the base centre (negative: behind)."""
+"""Where the ideal plant's laser sits ahead of the base centre (m; negative: behind): BARN's
+JACKAL_LASER_OFFSET read as if from the base, the robot of every result before the barn plant."""
+MOUNT_SPACING = 0.120
+"""The Jackal's front_mount is this far ahead of mid_mount, which sits over the base
+(jackal_description jackal.urdf.xacro: mount_spacing)."""
+BARN_LASER_OFFSET_X = MOUNT_SPACING - 0.065
+"""Where the BARN robot's laser sits ahead of the base centre (m): BARN's run.py sets
+JACKAL_LASER_OFFSET = -0.065 0 0.01, which accessories.urdf.xacro applies from the laser's
+parent, JACKAL_LASER_MOUNT's ``front_mount`` (0.120 m ahead of the base): +0.055 m."""
 LASER_Z = 0.3
 """Height of the laser plane above the ground (m); hits the 1 m cylinders, clears the chassis."""
 
 
-def laser_pose(pose: tuple[float, float, float]) -> tuple[float, float, float]:
-    """(x, y, heading) of the laser in the world frame for the base at `pose` (x, y, yaw)."""
+def laser_offset_x(plant: str) -> float:
+    """Where the laser sits ahead of the base centre (m) on `plant` (barn or ideal)."""
+    return BARN_LASER_OFFSET_X if plant == "barn" else LASER_OFFSET_X
+
+
+def laser_pose(
+    pose: tuple[float, float, float], offset_x: float = LASER_OFFSET_X
+) -> tuple[float, float, float]:
+    """(x, y, heading) of the laser in the world frame for the base at `pose` (x, y, yaw),
+    the laser `offset_x` m ahead of the base centre (default: the ideal plant's)."""
     x, y, yaw = pose
-    return (x + LASER_OFFSET_X * math.cos(yaw), y + LASER_OFFSET_X * math.sin(yaw), yaw)
+    return (x + offset_x * math.cos(yaw), y + offset_x * math.sin(yaw), yaw)
 
 
 def load(client: int) -> int:

@@ -77,6 +77,9 @@ class NavSettings:
     perturb_start: bool = True
     """Perturb the start pose slightly (seeded), as runs differ by seed."""
     map: MapSettings = field(default_factory=MapSettings)
+    laser_x: float = jackal.LASER_OFFSET_X
+    """Where the laser sits ahead of the base centre (m): the map takes each scan from there
+    (the plant's, jackal.laser_offset_x)."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -90,6 +93,10 @@ class NavSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"NavSettings.{name} must be a finite number > 0, got {v!r}")
+        if not (isinstance(self.laser_x, int | float) and abs(self.laser_x) <= 1.0):
+            raise ValueError(
+                f"NavSettings.laser_x must be within 1 m of the base, got {self.laser_x!r}"
+            )
         for name in ("inflation", "sight_clearance", "past_goal"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -201,7 +208,7 @@ class Navigator:
             LASER_INCREMENT,
             laser.RANGE_MIN,
             laser.RANGE_MAX,
-            jackal.laser_pose(pose),
+            jackal.laser_pose(pose, self.settings.laser_x),
         )
         t1 = time.perf_counter_ns()
         self.map_ns += t1 - t0
@@ -367,7 +374,8 @@ class Episode:
             latency = Latency(controller.planner.kind)
         self.latency = latency if sim.plant is not None else None
         """The planning latency (barn plant only: the ideal plant plans in no time)."""
-        self.settings = settings or NavSettings()
+        self.settings = settings or NavSettings(laser_x=sim.laser_x)
+        self._check_laser(self.settings, controller)
         self.navigator = Navigator(controller, self.settings)
         self.outcome = Outcome()
         self.start = (0.0, 0.0, 0.0)
@@ -387,7 +395,18 @@ class Episode:
 
     def configure(self, settings: NavSettings) -> None:
         """Use `settings` from the next ``reset`` on (another maximum speed, say)."""
+        self._check_laser(settings, self.navigator.controller)
         self.settings = self.navigator.settings = settings
+
+    def _check_laser(self, settings: NavSettings, controller: Controller) -> None:
+        """The map and the local planner must place the scan where the simulated laser is."""
+        sensor_x = controller.planner.config.grid.sensor_x
+        if settings.laser_x != self.sim.laser_x or sensor_x != self.sim.laser_x:
+            raise ValueError(
+                f"the {self.sim.plant_name} plant's laser sits {self.sim.laser_x} m ahead of the "
+                f"base, but the map takes scans from {settings.laser_x} m (NavSettings.laser_x) "
+                f"and the planner from {sensor_x} m (GridSettings.sensor_x)"
+            )
 
     def reset(self, grid: np.ndarray, seed: int) -> np.ndarray:
         """Load `grid`, put the robot at the (perturbed) start, reseed everything; first scan."""

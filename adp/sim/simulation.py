@@ -102,6 +102,8 @@ class Simulation:
         self._wheel_targets: tuple[float, float] | None = None
         """The wheel speeds last sent to the motors of this robot body (None: nothing yet)."""
         self.plant = BarnPlant(plant_params) if self.plant_name == "barn" else None
+        self.laser_x = jackal.laser_offset_x(self.plant_name)
+        """Where the laser sits ahead of the base centre (m) on this plant."""
         self.odometry = Odometry(odometry) if self.plant is not None else None
         self._pending: list[tuple[float, float, float]] = []
         """Commands in flight on the barn plant: (simulated time it arrives, v, w)."""
@@ -326,7 +328,7 @@ class Simulation:
 
     def laser_origin(self) -> tuple[float, float, float]:
         """(x, y, heading) of the laser in the world frame."""
-        return jackal.laser_pose(self.pose())
+        return jackal.laser_pose(self.pose(), self.laser_x)
 
     def scan(self) -> np.ndarray:
         """A noisy 720-beam scan, float64 (720,), see adp.sim.laser for its conventions."""
@@ -357,7 +359,7 @@ class Simulation:
         if self._scan is None or self._scan[0] != ts:
             t0 = time.perf_counter_ns()
             x, y, h, est = self._at(ts)
-            ranges = self.laser.scan(*jackal.laser_pose((x, y, h)), self.rng)
+            ranges = self.laser.scan(*jackal.laser_pose((x, y, h), self.laser_x), self.rng)
             self._scan = (ts, ranges, est)
             self.laser_ns += time.perf_counter_ns() - t0
         return self._scan

@@ -29,7 +29,8 @@ LASER_START_ANGLE = -2.35619
 LASER_END_ANGLE = 2.35619
 """Bearings of the first and last beam (REFERENCE, Jackal laser: 720 beams over 270 degrees)."""
 LASER_OFFSET_X = -0.065
-"""The laser sits about 0.065 m behind the base centre (REFERENCE, Jackal laser)."""
+"""Default laser position ahead of the base centre (m) for the scan drawing: the ideal plant's
+(adp.sim.jackal.laser_offset_x; writers pass their plant's)."""
 
 _NUM = {"type": "number"}
 _DEFS: dict[str, Any] = {
