@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The baseline numbers (issues 4 and 14): the fixed-schedule methods on the official test split
 # at 1.0, 1.5 and 2.0 m/s on one robot, committed as results/eval/baselines_PLANT.jsonl.gz, then
-# the tables results/tables/baselines_PLANT.* and baselines_PLANT_hard50.*.
+# the tables results/tables/baselines_PLANT.* and baselines_PLANT_hard50.* (on barn also
+# results/tables/baselines_vs_paper.*: benchmarks/barn_report.py).
 #
 #   bash benchmarks/baselines.sh [RUNS] [WORKERS] [PLANT]   (defaults: 4 runs, 2 workers, barn)
 #
@@ -39,3 +40,6 @@ for fmt in md tex; do
     "$ADP" export "$OUT" --plant "$PLANT" --table hard50 --format "$fmt" \
         --out "results/tables/${NAME}_hard50.$fmt"
 done
+if [ "$PLANT" = barn ]; then  # Table I beside the ideal plant's and the paper's (issue 14)
+    .venv/bin/python benchmarks/barn_report.py
+fi
