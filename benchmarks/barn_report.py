@@ -112,7 +112,7 @@ def markdown(
     pairs: list[dict[str, Any]],
 ) -> str:
     speeds = sorted({s for _, s in barn})
-    methods = [m for m in dict.fromkeys(m for m, _ in sorted(barn, key=lambda k: k[0]))]
+    methods = list(dict.fromkeys(m for m, _ in sorted(barn)))
     order = ["DWA", "DWA-DDP", "MPPI", "MPPI-DDP", "Log-MPPI", "Log-MPPI-DDP", "DDP"]
     methods = [m for m in order if m in methods] + [m for m in methods if m not in order]
     runs = min(int(c["runs_per_world"]) for c in barn.values())

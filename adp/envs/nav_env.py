@@ -52,7 +52,7 @@ from adp.envs.actions import ActionMapping, ScheduleChoice
 from adp.envs.observation import SCAN_SIZE, observation_size
 from adp.methods import make_controller
 from adp.planning.settings import RobotLimits
-from adp.sim import jackal, laser
+from adp.sim import laser
 from adp.sim.latency import Latency
 from adp.sim.navigation import Episode, NavSettings, to_robot_frame
 from adp.sim.simulation import Simulation
@@ -127,7 +127,8 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.world_ids = list(world_ids) if world_ids else world_ids_of(self.world_dir)
         cycles = cfg.decision_period * cfg.planner_rate
         self.cycles_per_decision = int(round(cycles))
-        self.laser_x = jackal.laser_offset_x(cfg.plant)
+        self.sim = Simulation(physics_hz=cfg.physics_rate, plant=cfg.plant)
+        self.laser_x = self.sim.laser_x
         """Where the laser sits ahead of the base centre (m) on this plant."""
         self._laser_to_footprint = laser_to_footprint(self.laser_x)
         self.nav = NavSettings(
@@ -139,7 +140,6 @@ class ADPNavEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         # The standalone system (modes and recovery) goes with the DDP sampler by default.
         self.system = (cfg.planner == "ddp") if system is None else bool(system)
-        self.sim = Simulation(physics_hz=cfg.physics_rate, plant=cfg.plant)
         # The planners' model: the unicycle with the controller's limits (env.planner_acc_*:
         # lower them to study the mismatch with the barn plant's traction).
         limits = replace(RobotLimits(), acc_v=cfg.planner_acc_v, acc_w=cfg.planner_acc_w)
