@@ -2,7 +2,7 @@
 # Issue 13's comparison of a trained policy with its DDP counterpart on the official test split:
 #
 #   bash benchmarks/policies.sh NAME METHOD COUNTERPART [RUNS] [WORKERS] [SPEEDS]
-#   bash benchmarks/policies.sh mppi-adp MPPI-ADP MPPI-DDP 2 2 1.5,2.0
+#   bash benchmarks/policies.sh adp ADP DDP 4 2 1.0,1.5,2.0
 #
 # evaluates results/policies/NAME.pt (with the action ranges and decision timing of its config,
 # results/policies/NAME.yaml) as METHOD on the 225 test worlds, RUNS runs per world (seeds
@@ -10,20 +10,22 @@
 # world by world with COUNTERPART's runs in results/eval/baselines_PLANT.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
 #
-# PLANT (default ideal) is the robot: the policies of issue 13 were trained and compared on the
-# ideal plant; PLANT=barn compares on the BARN robot, with baselines_barn (issue 14).
+# PLANT (default barn, the default robot) is the robot the comparison runs on, with
+# baselines_PLANT; the comparison's name has _barn at the end on the barn robot. The
+# ideal-plant policies of issue 13 are NAME=ideal/adp and ideal/mppi-adp (PLANT=ideal for
+# their comparisons as committed, PLANT=barn for the same policies on the BARN robot).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 NAME=$1 METHOD=$2 COUNTER=$3
 RUNS=${4:-2}
 WORKERS=${5:-2}
-SPEEDS=${6:-1.5,2.0}
+SPEEDS=${6:-1.0,1.5,2.0}
 ADP=${ADP:-.venv/bin/adp}
 POLICY=results/policies/$NAME.pt
 CONFIG=results/policies/$NAME.yaml
 WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
-PLANT=${PLANT:-ideal}
+PLANT=${PLANT:-barn}
 BASE=${BASE:-results/eval/baselines_$PLANT.jsonl.gz}
 SUFFIX=$([ "$PLANT" = ideal ] || echo "_$PLANT")  # the comparisons of issue 13 keep their names
 if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then

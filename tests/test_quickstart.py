@@ -88,8 +88,8 @@ def test_every_shipped_config_trains_on_training_worlds_only() -> None:
     from adp.worlds.splits import split_ids
 
     train = set(split_ids("train"))
-    configs = sorted((REPO / "configs").glob("*.yaml"))
-    assert len(configs) >= 2
+    configs = sorted((REPO / "configs").rglob("*.yaml"))
+    assert len(configs) >= 4
     for path in configs:
         run = load_config(path).run
         if run.world_ids:
@@ -97,6 +97,15 @@ def test_every_shipped_config_trains_on_training_worlds_only() -> None:
             assert outside == [], f"{path.name}: run.world_ids {outside} are not training worlds"
         else:
             assert run.split == "train", f"{path.name}: trains on the {run.split} split"
+
+
+def test_adp_25_trains_on_25_distinct_training_worlds() -> None:
+    from adp.worlds.splits import split_ids
+
+    text = (REPO / "benchmarks" / "train.sh").read_text()
+    (line,) = [x for x in text.splitlines() if x.startswith("WORLDS_25=")]
+    ids = [int(i) for i in line.split("[", 1)[1].split("]", 1)[0].split(",")]
+    assert len(set(ids)) == 25 and set(ids) <= set(split_ids("train"))
 
 
 def test_debug_config_trains_on_the_least_challenging_training_worlds() -> None:

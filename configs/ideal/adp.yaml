@@ -1,14 +1,15 @@
-# MPPI-ADP as trained for results/policies/mppi-adp.pt: configs/barn.yaml (the paper's TD3 and
-# schedule settings, the 75 training worlds, decremental mode) sized for one two-core machine:
+# ADP (the standalone DDP/ADP navigation system) as trained for results/policies/ideal/adp.pt:
+# configs/barn.yaml (the paper's TD3 and schedule settings, the 75 training worlds,
+# decremental mode) sized for one two-core machine:
 # one actor, a one-thread CPU learner, and a wall budget that fits one session.
-#   adp local --config configs/mppi-adp.yaml --run-dir runs/mppi-adp
-# The same file runs on a cluster (adp submit --config configs/mppi-adp.yaml actors.count=75 ...).
+#   adp local --config configs/ideal/adp.yaml --run-dir runs/adp
+# The same file runs on a cluster (adp submit --config configs/ideal/adp.yaml actors.count=75 ...).
 run:
-  name: mppi-adp
+  name: adp
   split: train
 
 env:
-  planner: mppi
+  planner: ddp                 # the standalone system: DDP sampler, modes and recovery
   action_mode: decremental
   plant: ideal                 # as trained: before the barn plant existed (issue 14)
 
@@ -35,12 +36,12 @@ learner:
   critic_warmup_updates: 2048
   updates_per_transition: 1.0
   publish_slack: 128            # as trained (the default is 0; no measured difference here)
-  max_updates: 200_000
+  max_updates: 420_000         # about two hours here; raised from 200_000 on resume (27 min + 85 min)
   checkpoint_every: 10_000
   keep_checkpoints: 5
   critic_hidden: [512, 256]
 
 local:
-  budget: 40m
+  budget: 2h
   actors: 1
   status_refresh: 30.0

@@ -1,5 +1,5 @@
-# The resolved config of the run that trained results/policies/adp.pt (runs/adp; source
-# configs/adp.yaml).
+# The resolved config of the run that trained results/policies/ideal/adp.pt (runs/adp; source
+# configs/ideal/adp.yaml).
 run:
   name: adp
   seed: 0
