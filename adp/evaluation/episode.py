@@ -150,6 +150,53 @@ def policy_run_config(policy: str | None) -> Config | None:
     return None
 
 
+@dataclass(frozen=True)
+class Decision:
+    """One decision of a traced episode: what the robot saw and the schedule it chose."""
+
+    step: int
+    """Decision index in the episode (0 first)."""
+    t: float
+    """Simulated time of the decision (s since reset)."""
+    free: float
+    """Free space in the scan the decision saw: the mean range, clipped at the observation's
+    ``laser_clip``, over that clip (0: touching everything, 1: nothing within the clip)."""
+    nearest: float
+    """The shortest range of that scan (m)."""
+    params: tuple[float, ...]
+    """The mode's schedule parameters (decremental/incremental: T, N, p, alpha)."""
+    horizon: float
+    """Sum of the chosen dt_i (s)."""
+    steps: int
+    """Number of dt_i."""
+    dt_first: float
+    """dt_1 (s), the finest step of a decremental schedule."""
+    compute_ms: float
+    """The planner's computation time per cycle over the decision (ms): the barn plant's
+    latency (its model or its measured wall time); on the ideal plant the measured wall time
+    when the environment measures it, else 0."""
+
+
+def _decision(env: ADPNavEnv, step: int, t: float, scan: np.ndarray, info: dict) -> Decision:
+    clip = float(env.cfg.laser_clip)
+    dts = np.asarray(info["dts"], dtype=np.float64)
+    if env.episode.latency is not None:
+        compute_ms = float(info["latency_ms"])
+    else:
+        compute_ms = float(info["planner_us"]) / 1e3 / max(1, env.cycles_per_decision)
+    return Decision(
+        step=step,
+        t=float(t),
+        free=float(np.mean(np.minimum(scan, clip)) / clip),
+        nearest=float(np.min(scan)),
+        params=tuple(float(x) for x in info["schedule"]),
+        horizon=float(dts.sum()),
+        steps=int(dts.size),
+        dt_first=float(dts[0]),
+        compute_ms=compute_ms,
+    )
+
+
 @dataclass
 class EpisodeResult:
     """A finished episode: its record plus what a drawing needs."""
@@ -172,8 +219,10 @@ def run_episode(
     world_id: int,
     seed: int,
     plan_every: int = 0,
+    trace: list[Decision] | None = None,
 ) -> EpisodeResult:
-    """Run one episode to its end and return its record (BARN rules, score)."""
+    """Run one episode to its end and return its record (BARN rules, score); with `trace`,
+    append one :class:`Decision` per decision to it."""
     from adp.sim.navigation import to_world_frame
 
     t0 = time.perf_counter()
@@ -183,9 +232,13 @@ def run_episode(
     steps = 0
     while True:
         action = source.fn(obs)
+        scan = np.array(env.episode.scan, copy=True) if trace is not None else None
+        t_decision = env.sim.sim_time
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         ep = env.episode
+        if trace is not None and scan is not None:
+            trace.append(_decision(env, steps - 1, t_decision, scan, info))
         us_max = max(us_max, ep.planner_ns_max / 1e3)
         if plan_every and steps % plan_every == 0 and ep.last is not None:
             xy = to_world_frame(ep.last.result.best_trajectory[:, :2], ep.last.pose)

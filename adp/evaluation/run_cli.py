@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 from dataclasses import replace
@@ -172,6 +173,72 @@ def _eval(args: argparse.Namespace, early: list[int]) -> int:
     return 0
 
 
+def cmd_adaptation(args: argparse.Namespace) -> int:
+    from adp.evaluation import adaptation
+    from adp.evaluation.runner import EvalPlan, eval_env_config, traced_runs
+    from adp.methods import get_method
+
+    try:
+        method = get_method(args.method)
+    except ValueError as exc:
+        raise EvalError(str(exc)) from None
+    if not method.needs_policy:
+        raise EvalError(f"method {method.name} has a fixed schedule: nothing adapts")
+    if args.policy is None:
+        raise EvalError(f"method {method.name} needs --policy CHECKPOINT")
+    if args.policy != "ddp":
+        from adp.evaluation.episode import resolve_policy_path
+
+        args.policy = resolve_policy_path(args.policy)
+    directory, name, ids = _worlds(args)
+    env_cfg, actions = _environment(args)
+    plan = EvalPlan(
+        method=method.name,
+        world_dir=directory,
+        world_dir_name=name,
+        world_ids=tuple(ids),
+        max_speeds=tuple(args.max_speed),
+        runs=args.runs,
+        base_seed=args.seed,
+        policy=args.policy,
+        env=eval_env_config(env_cfg),
+        actions=actions,
+    )
+    prefix = Path(args.out)
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    total = len(plan.tasks())
+    runs = []
+    for i, run in enumerate(traced_runs(plan, workers=args.workers), 1):
+        runs.append(run)
+        if i % 50 == 0 or i == total:
+            print(f"adaptation: {i}/{total} runs traced", file=sys.stderr)
+    rows = adaptation.rows_of(runs)
+    summary = adaptation.summarise(rows, method.action_mode)
+    summary.update(
+        method=method.name,
+        policy=args.policy,
+        plant=(env_cfg or EnvConfig()).plant,
+        worlds=f"{name} ({len(ids)} worlds{', ' + args.split + ' split' if args.split else ''})",
+        runs_per_world=args.runs,
+        seed=args.seed,
+        verdict=adaptation.verdict(summary),
+    )
+    adaptation.write_rows(rows, prefix.with_name(prefix.name + ".jsonl.gz"))
+    from adp.fileio import atomic_write_text
+
+    atomic_write_text(prefix.with_name(prefix.name + ".json"), json.dumps(summary, indent=1) + "\n")
+    adaptation.plot(
+        summary,
+        prefix.with_name(prefix.name + ".png"),
+        f"{method.name} ({args.policy}): schedule and computation against free space, "
+        f"{summary['plant']} plant, {summary['worlds']}",
+    )
+    for line in summary["verdict"]:
+        print(line)
+    print(f"adaptation: wrote {prefix}.jsonl.gz, .json and .png", file=sys.stderr)
+    return 0
+
+
 def _submit_slurm(args: argparse.Namespace, plan: object) -> int:
     """Hand the evaluation to the registered SLURM launcher (``adp.launchers`` entry point),
     so that adp/ never imports cluster/."""
@@ -298,3 +365,38 @@ def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     p.add_argument("--out", required=True, help="results file (JSON lines), appended to")
     p.add_argument("--slurm", action="store_true", help="submit as a SLURM array job instead")
     p.set_defaults(func=cmd_eval)
+
+
+def register_adaptation(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "adaptation",
+        help="trace a policy's schedule choices and computation against the clutter it sees",
+        description="Run --runs runs per world and speed of an ADP method, trace every decision "
+        "(free space in the scan, the chosen schedule, the planner's computation per cycle) and "
+        "write OUT.jsonl.gz (the decisions), OUT.json (binned medians and rank correlations "
+        "with free space, bootstrap intervals over worlds) and OUT.png (the figure).",
+    )
+    _add_common(p)
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--worlds", default=None, help="world directory (default: the default worlds)"
+    )
+    where.add_argument(
+        "--split",
+        choices=("train", "test", "hard50", "all"),
+        default=None,
+        help="a split of the official BARN worlds (needs ADP_BARN_DIR or ../shared/barn)",
+    )
+    p.add_argument(
+        "--ids", type=parse_ids, default=None, help="only these world ids, e.g. 0,6,12 or 10-20"
+    )
+    p.add_argument(
+        "--max-speed",
+        type=_float_list,
+        default=[1.0, 1.5, 2.0],
+        help="comma-separated maximum speeds, m/s (default 1.0,1.5,2.0)",
+    )
+    p.add_argument("--runs", type=int, default=1, help="runs per world and speed (default 1)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--out", required=True, help="output prefix: OUT.jsonl.gz, OUT.json and OUT.png")
+    p.set_defaults(func=cmd_adaptation)

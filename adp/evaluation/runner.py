@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -24,7 +24,7 @@ from typing import Any, TextIO
 
 from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.errors import EvaluationError
-from adp.evaluation.episode import make_env, plant_of, policy_source, run_episode
+from adp.evaluation.episode import Decision, make_env, plant_of, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, recorded_keys
 from adp.evaluation.workers import WorkerPool
@@ -104,6 +104,15 @@ def _init_worker(plan: EvalPlan, threads: int) -> None:
 
 
 def _run_task(task: tuple[int, float, int]) -> RunRecord:
+    return _episode(task, None)
+
+
+def _trace_task(task: tuple[int, float, int]) -> tuple[RunRecord, list[Decision]]:
+    trace: list[Decision] = []
+    return _episode(task, trace), trace
+
+
+def _episode(task: tuple[int, float, int], trace: list[Decision] | None) -> RunRecord:
     plan: EvalPlan = _worker["plan"]
     world_id, speed, seed = task
     envs: dict[float, Any] = _worker["envs"]
@@ -114,7 +123,13 @@ def _run_task(task: tuple[int, float, int]) -> RunRecord:
         settle_heap()  # what the worker keeps is built; spare the collector from re-reading it
     env, source = envs[speed]
     res = run_episode(
-        env, method, source, world_dir_name=plan.world_dir_name, world_id=world_id, seed=seed
+        env,
+        method,
+        source,
+        world_dir_name=plan.world_dir_name,
+        world_id=world_id,
+        seed=seed,
+        trace=trace,
     )
     return res.record if plan.label is None else replace(res.record, label=plan.label)
 
@@ -254,20 +269,32 @@ def run_eval(
     return new
 
 
+def traced_runs(
+    plan: EvalPlan, *, workers: int = 1, stop: StopRequest | None = None
+) -> Iterator[tuple[RunRecord, list[Decision]]]:
+    """Every run of `plan` (no results file) with its decisions, as they finish."""
+    stop = stop if stop is not None else StopRequest()
+    yield from _results(plan, plan.tasks(), workers, stop, _trace_task)
+
+
 def _results(
-    plan: EvalPlan, todo: Sequence[tuple[int, float, int]], workers: int, stop: StopRequest
-) -> Iterator[RunRecord]:
+    plan: EvalPlan,
+    todo: Sequence[tuple[int, float, int]],
+    workers: int,
+    stop: StopRequest,
+    task: Callable[[tuple[int, float, int]], Any] = _run_task,
+) -> Iterator[Any]:
     if workers <= 1:
         _init_worker(plan, 1)
         try:
             for t in todo:
                 if stop:
                     return
-                yield _run_task(t)
+                yield task(t)
         finally:
             for env, _ in _worker.get("envs", {}).values():
                 env.close()
             _worker.clear()
         return
-    with WorkerPool(workers, _init_worker, (plan, 1), _run_task, max_tasks=200) as pool:
+    with WorkerPool(workers, _init_worker, (plan, 1), task, max_tasks=200) as pool:
         yield from pool.results(todo, stop=lambda: bool(stop))
