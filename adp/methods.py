@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
+from adp.evaluation.method_names import ABLATION_MODEL_NAMES, ABLATION_TRAIN_NAMES, METHOD_NAMES
 from adp.planning.planners import make_planner
 from adp.planning.settings import GridSettings, RobotLimits
 from adp.sim.navigation import Controller, PlannerController
@@ -51,6 +51,8 @@ def _build() -> dict[str, Method]:
         ABLATION_MODEL_NAMES, ("unconstrained", "decremental", "incremental"), strict=True
     ):
         out[name] = Method(name, "ddp", "policy", True, mode)
+    for name in ABLATION_TRAIN_NAMES:  # ADP trained on that many worlds (Table III, bottom)
+        out[name] = Method(name, "ddp", "policy", True, "decremental")
     assert set(METHOD_NAMES) <= set(out), "every table method has a definition"
     return out
 

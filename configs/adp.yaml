@@ -1,8 +1,8 @@
-# ADP (the standalone DDP/ADP navigation system) as trained for results/policies/adp.pt:
-# configs/barn.yaml (the paper's TD3 and schedule settings, the 75 training worlds,
+# ADP (the standalone DDP/ADP navigation system) on the default (barn) robot, as trained for
+# results/policies/adp.pt (issue 15): configs/barn.yaml (the paper's TD3 and schedule settings, the 75 training worlds,
 # decremental mode) sized for one two-core machine:
 # one actor, a one-thread CPU learner, and a wall budget that fits one session.
-#   adp local --config configs/adp.yaml --run-dir runs/adp
+#   adp local --config configs/adp.yaml --run-dir runs/adp-barn
 # The same file runs on a cluster (adp submit --config configs/adp.yaml actors.count=75 ...).
 run:
   name: adp
@@ -11,7 +11,8 @@ run:
 env:
   planner: ddp                 # the standalone system: DDP sampler, modes and recovery
   action_mode: decremental
-  plant: ideal                 # as trained: before the barn plant existed (issue 14)
+  # plant: the default, barn (the BARN benchmark's Jackal). The ideal-plant policy of issue 13
+  # is results/policies/ideal/adp.pt (configs/ideal/adp.yaml).
 
 actors:
   count: 1
@@ -36,7 +37,7 @@ learner:
   critic_warmup_updates: 2048
   updates_per_transition: 1.0
   publish_slack: 128            # as trained (the default is 0; no measured difference here)
-  max_updates: 420_000         # about two hours here; raised from 200_000 on resume (27 min + 85 min)
+  max_updates: 420_000         # about two hours here at one update per transition
   checkpoint_every: 10_000
   keep_checkpoints: 5
   critic_hidden: [512, 256]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,19 +11,21 @@ import pytest
 from adp.envs.actions import ActionMapping
 from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
-from adp.evaluation.method_names import ABLATION_MODEL_NAMES, METHOD_NAMES
+from adp.evaluation.method_names import ABLATION_NAMES, METHOD_NAMES
 from adp.evaluation.runner import eval_env_config
 from adp.methods import METHODS, get_method
 from adp.planning import schedules
 
 
 def test_every_table_method_is_defined() -> None:
-    for name in METHOD_NAMES + ABLATION_MODEL_NAMES:
+    for name in METHOD_NAMES + ABLATION_NAMES:
         m = get_method(name)
         assert m.name == name
     assert get_method("DDP").system and not get_method("MPPI-DDP").system
     assert get_method("ADP-Unc").action_mode == "unconstrained"
     assert get_method("ADP-Inc").action_mode == "incremental"
+    # Table III's training-set rows are ADP (the standalone system, decremental) by name.
+    assert get_method("ADP-25") == replace(get_method("ADP"), name="ADP-25")
     assert {m.schedule for m in METHODS.values()} == {"uniform", "ddp", "policy"}
 
 

@@ -1,0 +1,161 @@
+"""Publish a trained run's policy under ``results/policies/`` (issue 15), the same way for every
+method:
+
+    .venv/bin/python benchmarks/publish_policy.py RUN NAME METHOD --source configs/NAME.yaml
+
+writes
+
+- ``NAME.pt``: the run's latest published checkpoint;
+- ``NAME.yaml``: the run's resolved config (``RUN/config.yaml``);
+- ``NAME.json``: the training budget, counted from ``RUN/metrics/learner.jsonl``: transitions,
+  updates, episodes, wall time (the learner's metrics lines from first to last, leaving out the
+  gaps of more than ``--gap`` seconds between sessions of a resumed run, which are counted as
+  sessions), cores, actors, learner threads and device;
+- ``NAME_curves.png`` / ``NAME_curves.json`` and ``NAME_heldout.jsonl.gz``: ``adp curves``
+  with every archived checkpoint evaluated noise-free on 12 fixed training worlds
+  (``HELDOUT_IDS``, spread over the split's difficulty order) at 1.5 and 2.0 m/s (resumable:
+  a second call evaluates only the new checkpoints).
+
+``--skip-curves`` publishes the policy and its budget only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "results" / "policies"
+HELDOUT_IDS = "2,85,113,126,157,162,190,199,210,213,294,295"
+"""The fixed training worlds of every policy's checkpoint panel (README, Trained policies)."""
+HELDOUT_SPEEDS = "1.5,2.0"
+
+
+def budget(run: Path, gap: float) -> dict:
+    """Transitions, updates, episodes and wall time of a run, from its learner's metrics."""
+    lines = (run / "metrics" / "learner.jsonl").read_text().splitlines()
+    rows = []
+    for n, text in enumerate(lines, 1):
+        try:
+            rows.append(json.loads(text))
+        except json.JSONDecodeError:
+            if n < len(lines):  # only a torn last line may be unreadable
+                raise SystemExit(f"{run}/metrics/learner.jsonl:{n}: not JSON") from None
+    checkpoints = [r for r in rows if r.get("kind") == "checkpoint"]
+    if not checkpoints:
+        raise SystemExit(f"{run}: no checkpoint in metrics/learner.jsonl")
+    last = checkpoints[-1]
+    times = [float(r["t"]) for r in rows if "t" in r]
+    wall, sessions = 0.0, 1
+    for a, b in zip(times, times[1:], strict=False):
+        if b - a > gap:
+            sessions += 1
+        else:
+            wall += max(0.0, b - a)
+    return {
+        "checkpoint_version": int(last["version"]),
+        "transitions": int(last["transitions_seen"]),
+        "updates": int(last["updates"]),
+        "episodes": sum(r.get("kind") == "episode" for r in rows),
+        "wall_s": round(wall),
+        "sessions": sessions,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("run", type=Path, help="the run directory (adp local --run-dir)")
+    ap.add_argument("name", help="file name under results/policies, e.g. adp")
+    ap.add_argument("method", help="the method it is, e.g. ADP, MPPI-ADP, ADP-Inc")
+    ap.add_argument("--source", required=True, help="the config the run was started from")
+    ap.add_argument("--note", default="", help="what the numbers do not say (sessions, sharing)")
+    ap.add_argument("--gap", type=float, default=120.0, help="seconds that separate sessions")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--skip-curves", action="store_true")
+    ap.add_argument("--adp", default=str(ROOT / ".venv" / "bin" / "adp"))
+    args = ap.parse_args(argv)
+    run: Path = args.run
+    latest = json.loads((run / "checkpoints" / "latest.json").read_text())
+    OUT.mkdir(parents=True, exist_ok=True)
+    name = args.name
+    policy = OUT / f"{name}.pt"
+    _copy(run / "checkpoints" / latest["file"], policy)
+    _copy(run / "config.yaml", OUT / f"{name}.yaml")
+
+    from adp.config import load_config
+
+    cfg = load_config(run / "config.yaml")
+    device = cfg.learner.device
+    if device == "auto":
+        import torch
+
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    split = cfg.run.split
+    worlds = (
+        f"{len(cfg.run.world_ids)} worlds of the official {split} split: "
+        + ",".join(str(i) for i in cfg.run.world_ids)
+        if cfg.run.world_ids
+        else f"the worlds of the official {split} split"
+    )
+    info = {
+        "policy": f"results/policies/{name}.pt",
+        "method": args.method,
+        "plant": cfg.env.plant,
+        "action_mode": cfg.env.action_mode,
+        "config": f"results/policies/{name}.yaml (the run's resolved config; source {args.source})",
+        **budget(run, args.gap),
+        "wall_note": args.note,
+        "cores": os.cpu_count(),
+        "actors": cfg.local.actors,
+        "learner_threads": cfg.learner.threads,
+        "learner_device": device,
+        "training_worlds": f"{worlds}, max speeds "
+        + ", ".join(f"{s:g}" for s in cfg.actors.max_speeds)
+        + " m/s in turn",
+        "curves": f"results/policies/{name}_curves.png (numbers in {name}_curves.json; archived "
+        f"checkpoints on 12 fixed training worlds, noise-free, in {name}_heldout.jsonl.gz)",
+    }
+    _write(OUT / f"{name}.json", json.dumps(info, indent=2) + "\n")
+    print(json.dumps(info, indent=2))
+    if args.skip_curves:
+        return 0
+    heldout = OUT / f"{name}_heldout.jsonl"
+    packed = OUT / f"{name}_heldout.jsonl.gz"
+    if packed.exists() and not heldout.exists():  # go on from the committed evaluations
+        with gzip.open(packed, "rb") as src, open(heldout, "wb") as dst:
+            shutil.copyfileobj(src, dst)
+    cmd = [
+        args.adp, "curves", str(run), "--eval-archive", "--method", args.method,
+        "--ids", HELDOUT_IDS, "--max-speed", HELDOUT_SPEEDS, "--runs", "1",
+        "--workers", str(args.workers), "--heldout", str(heldout),
+        "--out", str(OUT / f"{name}_curves.png"),
+    ]  # fmt: skip
+    print(" ".join(cmd), file=sys.stderr)
+    subprocess.run(cmd, check=True)
+    tmp = packed.with_name(packed.name + ".tmp")
+    with open(heldout, "rb") as src, gzip.GzipFile(tmp, "wb", 9, mtime=0) as dst:
+        shutil.copyfileobj(src, dst)
+    tmp.replace(packed)
+    return 0
+
+
+def _copy(src: Path, dst: Path) -> None:
+    tmp = dst.with_name(dst.name + ".tmp")
+    shutil.copyfile(src, tmp)
+    tmp.replace(dst)
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

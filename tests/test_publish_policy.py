@@ -1,0 +1,61 @@
+"""benchmarks/publish_policy.py: a run's policy, config and training budget under
+results/policies, the budget counted from the learner's metrics (sessions apart)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import publish_policy  # noqa: E402
+
+
+def _fake_run(run: Path, gap: float) -> None:
+    (run / "metrics").mkdir(parents=True)
+    (run / "checkpoints").mkdir()
+    shutil.copyfile(ROOT / "configs" / "debug.yaml", run / "config.yaml")
+    lines = []
+    t = 1000.0
+    for k in range(6):
+        lines.append({"kind": "episode", "t": t, "episode_index": k})
+        t += 10.0
+        lines.append({"kind": "checkpoint", "t": t, "version": k + 1, "updates": 100 * k,
+                      "transitions_seen": 101 * k, "path": f"policy-{k + 1:06d}.pt"})  # fmt: skip
+        t += 5.0 if k != 2 else gap  # a resumed run: the learner was away between sessions
+    text = "\n".join(json.dumps(r) for r in lines) + '\n{"kind": "epis'  # a torn last line
+    (run / "metrics" / "learner.jsonl").write_text(text)
+    (run / "checkpoints" / "policy-000006.pt").write_bytes(b"weights")
+    (run / "checkpoints" / "latest.json").write_text(json.dumps({"file": "policy-000006.pt"}))
+
+
+def test_budget_counts_the_sessions_apart(tmp_path) -> None:
+    _fake_run(tmp_path / "run", gap=3600.0)
+    b = publish_policy.budget(tmp_path / "run", 120.0)
+    assert b == {"checkpoint_version": 6, "transitions": 505, "updates": 500, "episodes": 6,
+                 "wall_s": 6 * 10 + 4 * 5, "sessions": 2}  # fmt: skip
+    # Gaps under the threshold are training time: one session.
+    assert publish_policy.budget(tmp_path / "run", 7200.0)["wall_s"] == 60 + 20 + 3600
+    (tmp_path / "run" / "metrics" / "learner.jsonl").write_text('{"kind": 1}\nnot json\n{}\n')
+    with pytest.raises(SystemExit, match="learner.jsonl:2: not JSON"):
+        publish_policy.budget(tmp_path / "run", 120.0)
+
+
+def test_publish_writes_the_policy_its_config_and_budget(tmp_path, monkeypatch) -> None:
+    _fake_run(tmp_path / "run", gap=300.0)
+    monkeypatch.setattr(publish_policy, "OUT", tmp_path / "policies")
+    rc = publish_policy.main([str(tmp_path / "run"), "dbg", "DWA-ADP", "--source",
+                              "configs/debug.yaml", "--skip-curves"])  # fmt: skip
+    assert rc == 0
+    out = tmp_path / "policies"
+    assert (out / "dbg.pt").read_bytes() == b"weights"
+    assert (out / "dbg.yaml").read_text() == (ROOT / "configs" / "debug.yaml").read_text()
+    info = json.loads((out / "dbg.json").read_text())
+    assert info["method"] == "DWA-ADP" and info["sessions"] == 2 and info["updates"] == 500
+    assert info["plant"] == "barn" and info["learner_device"] in ("cpu", "cuda")
+    assert "source configs/debug.yaml" in info["config"]
+    assert not list(out.glob("*.tmp"))
