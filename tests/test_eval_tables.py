@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -258,7 +259,7 @@ def test_ablation_and_main_select_their_methods(synthetic: list[RunRecord]) -> N
     main = _build(synthetic)
     assert not {"ADP-Unc", "ADP-Dec", "ADP-Inc"} & set(main.panels[0].methods)
     with pytest.raises(ResultsError, match="no runs of the ablation methods"):
-        build_table([r for r in synthetic if r.method == "ADP"], kind="ablation")
+        build_table([r for r in synthetic if r.method == "DDP"], kind="ablation")
     with pytest.raises(ResultsError, match="use --table ablation"):
         build_table([r for r in synthetic if r.method == "ADP-Dec"])
     mixed = _build(synthetic, kind="ablation", methods=["ADP-Dec", "ADP", "ADP-Unc"], speeds=[1.5])
@@ -266,6 +267,30 @@ def test_ablation_and_main_select_their_methods(synthetic: list[RunRecord]) -> N
         ("Impact of Different ADP Models", ("ADP-Unc", "ADP-Dec")),
         ("Other Methods", ("ADP",)),
     ]
+
+
+def test_adp_fills_the_ablation_rows_it_is(synthetic: list[RunRecord]) -> None:
+    # ADP is decremental and trained on the 75 training worlds: its runs are ADP-Dec and
+    # ADP-75 in Table III when those have no runs of their own.
+    adp = [r for r in synthetic if r.method == "ADP" and r.max_speed == 1.5]
+    inc = [r for r in synthetic if r.method == "ADP-Inc"]
+    table = build_table(adp + inc, kind="ablation")
+    assert [(p.title, p.methods) for p in table.panels] == [
+        ("Impact of Different ADP Models", ("ADP-Dec", "ADP-Inc")),
+        ("Impact of Training Environment Quantity", ("ADP-75",)),
+    ]
+    assert table.cells[("ADP-Dec", 1.5)] == replace(table.cells[("ADP-75", 1.5)], method="ADP-Dec")
+    assert table.cells[("ADP-Dec", 1.5)].metrics == build_table(adp).cells[("ADP", 1.5)].metrics
+    assert any("ADP-Dec and ADP-75: the runs of ADP" in n for n in table.notes)
+    # Their own runs win: no alias then, and no note.
+    own = build_table(synthetic, kind="ablation")
+    assert not any("the runs of ADP" in n for n in own.notes)
+    dec = [r for r in synthetic if r.method == "ADP-Dec"]
+    assert (
+        own.cells[("ADP-Dec", 1.5)].metrics
+        == build_table(dec, kind="ablation").cells[("ADP-Dec", 1.5)].metrics
+    )
+    assert own.cells[("ADP-Dec", 1.5)].metrics != table.cells[("ADP-Dec", 1.5)].metrics
 
 
 def test_bad_arguments() -> None:

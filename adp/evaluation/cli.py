@@ -107,7 +107,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--table",
         choices=("main", "hard50", "ablation"),
         default="main",
-        help="main: Table I (5 metrics); hard50: Table II on the hard50 worlds; ablation: Table III",
+        help="main: Table I (5 metrics); hard50: Table II on the hard50 worlds; ablation: Table "
+        "III (ADP's runs fill the ADP-Dec and ADP-75 rows when those have none of their own)",
     )
     p.add_argument(
         "--ids",

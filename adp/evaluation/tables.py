@@ -216,6 +216,9 @@ def build_table(
     if kind == "hard50" and world_ids is None:
         raise ResultsError("the hard50 table needs world ids (the hard50 split or --ids)")
     records = drop_duplicates(records)
+    aliased: list[str] = []
+    if kind == "ablation":
+        records, aliased = _ablation_aliases(records)
     robot = robot_note(records)
     if world_ids is not None:
         records = _restrict_worlds(records, world_ids, world_ids_source)
@@ -253,6 +256,8 @@ def build_table(
         notes.append(f"{MISSING_MD} marks a method without runs at that speed.")
     if world_ids is not None:
         notes.append(f"Worlds: {_plural(len(set(world_ids)), 'id')} from {world_ids_source}.")
+    if aliased:
+        notes.append(f"{' and '.join(aliased)}: the runs of ADP, which is that method.")
     notes.append(robot)
 
     if kind == "main":
@@ -268,6 +273,25 @@ def build_table(
     else:
         caption = "Ablation Studies on ADP Performance"
     return replace(table, caption=caption, panels=panels, notes=tuple(notes))
+
+
+ABLATION_ALIASES: dict[str, str] = {"ADP-Dec": "ADP", "ADP-75": "ADP"}
+"""Table III rows that are another method under its ablation name: ADP is decremental and
+trained on the 75 training worlds, so its runs fill the ADP-Dec and ADP-75 rows when those have
+no runs of their own (one evaluation, not three of the same policy)."""
+
+
+def _ablation_aliases(records: list[RunRecord]) -> tuple[list[RunRecord], list[str]]:
+    """`records` plus, for each alias without runs of its own, copies of the unlabelled runs
+    of the method it stands for under its name; and the aliases used."""
+    have = {r.method for r in records}
+    out, used = list(records), []
+    for alias, method in ABLATION_ALIASES.items():
+        source = [r for r in records if r.method == method and r.label is None]
+        if alias not in have and source:
+            out.extend(replace(r, method=alias) for r in source)
+            used.append(alias)
+    return out, used
 
 
 def robot_note(records: Sequence[RunRecord]) -> str:
