@@ -206,6 +206,28 @@ def test_odometry_fusion_weights() -> None:
         OdometryParams(gyro_sigma=-1.0)
 
 
+def test_odometry_noise_drawn_ahead_is_the_noise_drawn_per_update(monkeypatch) -> None:
+    """The noise is drawn NOISE_BATCH updates at a time: the estimate is the one that three
+    draws at each update give, bit for bit, across batch boundaries and a reset."""
+    from adp.sim import odometry
+
+    updates = 2 * odometry.NOISE_BATCH + 7
+
+    def run() -> list[tuple[float, ...]]:
+        o = odometry.Odometry()
+        out = []
+        for seed in (3, 4):
+            o.reset((0.5, -1.0, 0.2), seed)
+            for k in range(updates):
+                o.update(1 / 60, 1.0 + 0.001 * k, 0.3, 0.31, 0.2 + 0.005 * k)
+                out.append((*o.pose(), *o.twist()))
+        return out
+
+    batched = run()
+    monkeypatch.setattr(odometry, "NOISE_BATCH", 1)  # three normals at each update
+    assert run() == batched
+
+
 def test_the_barn_scan_is_the_laser_s_last_tick(sim: Simulation) -> None:
     """A scan is taken at the laser's last 50 Hz tick, from the pose of that instant: the
     physics step's when the tick falls on one, else interpolated; the map is given the

@@ -67,7 +67,7 @@ class Work:
         return self.ns + self.grid_ns
 
     def copy(self) -> Work:
-        return replace(self)
+        return Work(**self.__dict__)  # dataclasses.replace's checks cost more, once a cycle
 
     def minus(self, earlier: Work) -> Work:
         """The work done since `earlier` (a copy taken then)."""

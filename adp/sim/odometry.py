@@ -28,6 +28,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+NOISE_BATCH = 256
+"""Updates whose noise is drawn in one call (a generator's draws do not depend on how they
+are split: numpy's standard_normal(3 n) is n calls of standard_normal(3) in a row)."""
+
 
 @dataclass(frozen=True)
 class OdometryParams:
@@ -82,6 +86,9 @@ class Odometry:
         self._gain: tuple[float, float] = (math.nan, math.nan)
         """(dt, heading gain) last used."""
         self.rng = np.random.default_rng(0)
+        self._noise: list[float] = []
+        """Standard normals drawn ahead from `rng`, three per update, consumed from the end
+        (the same numbers, in the same order, as three drawn at each update)."""
         self.rate_bias = self.heading_bias = 0.0
         self.x = self.y = self.yaw = 0.0
         self.v = self.w = 0.0
@@ -94,6 +101,7 @@ class Odometry:
         self.rng = np.random.default_rng([0x0D0, 0 if seed is None else int(seed)])
         self.rate_bias = float(self.rng.normal(0.0, 1.0)) * p.gyro_bias_sigma
         self.heading_bias = float(self.rng.normal(0.0, 1.0)) * p.heading_bias_sigma
+        self._noise = []
         self.x, self.y, self.yaw = (float(c) for c in pose)
         self.v = self.w = 0.0
         self.distance = 0.0
@@ -104,7 +112,11 @@ class Odometry:
         """One update over `dt` s from the wheels' (v, w) and the chassis' true yaw rate and
         heading (what the IMU senses)."""
         p = self.params
-        nv, ng, nh = self.rng.normal(0.0, 1.0, 3)
+        if not self._noise:
+            # NOISE_BATCH updates' worth at once, reversed so that pop() takes them in order
+            self._noise = self.rng.standard_normal(3 * NOISE_BATCH).tolist()[::-1]
+        noise = self._noise
+        nv, ng, nh = noise.pop(), noise.pop(), noise.pop()
         v = wheel_v + p.wheel_v_sigma * nv
         gyro = true_yaw_rate + self.rate_bias + p.gyro_sigma * ng
         w = self._k * gyro + (1.0 - self._k) * wheel_w

@@ -274,6 +274,13 @@ class Simulation:
         the chassis frame at t."""
         plant = self.plant
         assert plant is not None
+        if not self._pending or self._pending[0][0] >= t + dt - 1e-12:
+            # No command arrives within the step (most steps): one segment, as below.
+            dx, dy, th = _compose(0.0, 0.0, 0.0, *plant.advance(dt, None, 0.0))
+            self.max_slip = max(self.max_slip, plant.max_slip)
+            mv, mw = plant.mean_wheel_twist
+            self._wheel_mean = ((0.0 + dt * mv) / dt, (0.0 + dt * mw) / dt)
+            return dx, dy, th
         arriving: list[tuple[float, float, float]] = []
         while self._pending and self._pending[0][0] < t + dt - 1e-12:
             at, v, w = self._pending.pop(0)
