@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 13's comparison of a trained policy with its DDP counterpart on the official test split:
+# A trained policy against its DDP counterpart on the official test split (issues 13 and 15):
 #
 #   bash benchmarks/policies.sh NAME METHOD COUNTERPART [RUNS] [WORKERS] [SPEEDS]
 #   bash benchmarks/policies.sh adp ADP DDP 4 2 1.0,1.5,2.0
@@ -9,6 +9,8 @@
 # 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
 # world by world with COUNTERPART's runs in results/eval/baselines_PLANT.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
+# (and on the hard50 worlds, the same runs, into NAME_vs_COUNTERPART*_hard50.md), and traces
+# its choices against the clutter with `adp adaptation` (ADAPTATION=0 skips it)
 #
 # PLANT (default barn, the default robot) is the robot the comparison runs on, with
 # baselines_PLANT; the comparison's name has _barn at the end on the barn robot. The
@@ -40,4 +42,14 @@ for fmt in md json; do
     "$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
         --plant "$PLANT" --out "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.$fmt"
 done
+# Table II's worlds: the 50 hardest test worlds, from the same runs.
+"$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
+    --plant "$PLANT" --split hard50 --out "results/eval/${NAME}_vs_${COUNTER}${SUFFIX}_hard50.md"
+# The adaptation (issue 15): every decision of one run per test world and speed (seed 0, the
+# evaluation's first run again, traced) into results/adaptation/NAME$SUFFIX.{jsonl.gz,json,png}.
+if [ "${ADAPTATION:-1}" = 1 ]; then
+    "$ADP" adaptation --method "$METHOD" --policy "$POLICY" --config "$CONFIG" --split test \
+        --max-speed "$SPEEDS" --runs 1 --workers "$WORKERS" --plant "$PLANT" \
+        --out "results/adaptation/$NAME$SUFFIX"
+fi
 cat "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.md"

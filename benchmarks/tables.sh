@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Issue 15's tables on the default (barn) robot, from what has been evaluated so far:
+#
+#   bash benchmarks/tables.sh
+#
+# Table I (every method, all metrics) and Table II (the 50 hardest test worlds) from the
+# baselines (results/eval/baselines_barn.jsonl.gz) and every trained policy's runs
+# (results/eval/NAME.jsonl.gz, written by benchmarks/policies.sh); Table III (ADP-Unc / Dec /
+# Inc; ADP-25 / 75; ADP's runs fill ADP-Dec and ADP-75) from the ADP variants' runs. Each in
+# Markdown, LaTeX and CSV under results/tables/table{1,2,3}_barn.*. The paired differences
+# against the DDP counterparts are benchmarks/policies.sh's results/eval/NAME_vs_*_barn.md.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ADP=${ADP:-.venv/bin/adp}
+OUT=results/tables
+MAIN=(results/eval/baselines_barn.jsonl.gz)
+ABLATION=()
+for name in dwa-adp mppi-adp log-mppi-adp adp; do
+    [ -f "results/eval/$name.jsonl.gz" ] && MAIN+=("results/eval/$name.jsonl.gz")
+done
+for name in adp adp-unc adp-inc adp-25; do
+    [ -f "results/eval/$name.jsonl.gz" ] && ABLATION+=("results/eval/$name.jsonl.gz")
+done
+echo "Tables I and II from: ${MAIN[*]}" >&2
+for fmt in md tex csv; do
+    "$ADP" export "${MAIN[@]}" --plant barn --table main --out "$OUT/table1_barn.$fmt"
+    "$ADP" export "${MAIN[@]}" --plant barn --table hard50 --out "$OUT/table2_barn.$fmt"
+done
+if [ "${#ABLATION[@]}" -gt 0 ]; then
+    echo "Table III from: ${ABLATION[*]}" >&2
+    for fmt in md tex csv; do
+        "$ADP" export "${ABLATION[@]}" --plant barn --table ablation \
+            --methods ADP-Unc,ADP-Dec,ADP-Inc,ADP-25,ADP-75 --out "$OUT/table3_barn.$fmt"
+    done
+fi
+cat "$OUT/table1_barn.md"
