@@ -37,8 +37,9 @@ HELDOUT_IDS = "2,85,113,126,157,162,190,199,210,213,294,295"
 HELDOUT_SPEEDS = "1.5,2.0"
 
 
-def budget(run: Path, gap: float) -> dict:
-    """Transitions, updates, episodes and wall time of a run, from its learner's metrics."""
+def budget(run: Path, gap: float, version: int | None = None) -> dict:
+    """Transitions, updates, episodes and wall time of a run up to the checkpoint `version`
+    (default: the last one logged), from its learner's metrics."""
     lines = (run / "metrics" / "learner.jsonl").read_text().splitlines()
     rows = []
     for n, text in enumerate(lines, 1):
@@ -47,10 +48,16 @@ def budget(run: Path, gap: float) -> dict:
         except json.JSONDecodeError:
             if n < len(lines):  # only a torn last line may be unreadable
                 raise SystemExit(f"{run}/metrics/learner.jsonl:{n}: not JSON") from None
-    checkpoints = [r for r in rows if r.get("kind") == "checkpoint"]
-    if not checkpoints:
-        raise SystemExit(f"{run}: no checkpoint in metrics/learner.jsonl")
-    last = checkpoints[-1]
+    ends = [
+        i
+        for i, r in enumerate(rows)
+        if r.get("kind") == "checkpoint" and (version is None or r.get("version") == version)
+    ]
+    if not ends:
+        which = "no checkpoint" if version is None else f"no checkpoint {version}"
+        raise SystemExit(f"{run}: {which} in metrics/learner.jsonl")
+    rows = rows[: ends[-1] + 1]  # what had happened when that checkpoint was published
+    last = rows[-1]
     times = [float(r["t"]) for r in rows if "t" in r]
     wall, sessions = 0.0, 1
     for a, b in zip(times, times[1:], strict=False):
@@ -82,20 +89,17 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     run: Path = args.run
     latest = json.loads((run / "checkpoints" / "latest.json").read_text())
-    OUT.mkdir(parents=True, exist_ok=True)
     name = args.name
-    policy = OUT / f"{name}.pt"
-    _copy(run / "checkpoints" / latest["file"], policy)
-    _copy(run / "config.yaml", OUT / f"{name}.yaml")
-
+    # Everything is read and checked before anything is written: a failure leaves the
+    # published files as they were.
+    from adp.checkpoints import load_policy
     from adp.config import load_config
 
+    checkpoint = run / "checkpoints" / latest["file"]
+    version = load_policy(checkpoint)[1].version
+    spent = budget(run, args.gap, version)
     cfg = load_config(run / "config.yaml")
-    device = cfg.learner.device
-    if device == "auto":
-        import torch
-
-        device = "cuda" if torch.cuda.is_available() else "cpu"
+    device = _learner_device(run)
     split = cfg.run.split
     worlds = (
         f"{len(cfg.run.world_ids)} worlds of the official {split} split: "
@@ -109,9 +113,10 @@ def main(argv: list[str] | None = None) -> int:
         "plant": cfg.env.plant,
         "action_mode": cfg.env.action_mode,
         "config": f"results/policies/{name}.yaml (the run's resolved config; source {args.source})",
-        **budget(run, args.gap),
+        **spent,
         "wall_note": args.note,
         "cores": os.cpu_count(),
+        "cores_note": "of the machine that published it (the one that trained it here)",
         "actors": cfg.local.actors,
         "learner_threads": cfg.learner.threads,
         "learner_device": device,
@@ -121,12 +126,17 @@ def main(argv: list[str] | None = None) -> int:
         "curves": f"results/policies/{name}_curves.png (numbers in {name}_curves.json; archived "
         f"checkpoints on 12 fixed training worlds, noise-free, in {name}_heldout.jsonl.gz)",
     }
+    heldout = OUT / f"{name}_heldout.jsonl"
+    packed = OUT / f"{name}_heldout.jsonl.gz"
+    if not args.skip_curves:
+        _check_heldout(packed, heldout, run)
+    OUT.mkdir(parents=True, exist_ok=True)
+    _copy(checkpoint, OUT / f"{name}.pt")
+    _copy(run / "config.yaml", OUT / f"{name}.yaml")
     _write(OUT / f"{name}.json", json.dumps(info, indent=2) + "\n")
     print(json.dumps(info, indent=2))
     if args.skip_curves:
         return 0
-    heldout = OUT / f"{name}_heldout.jsonl"
-    packed = OUT / f"{name}_heldout.jsonl.gz"
     if packed.exists() and not heldout.exists():  # go on from the committed evaluations
         with gzip.open(packed, "rb") as src, open(heldout, "wb") as dst:
             shutil.copyfileobj(src, dst)
@@ -143,6 +153,39 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copyfileobj(src, dst)
     tmp.replace(packed)
     return 0
+
+
+def _learner_device(run: Path) -> str:
+    """The device the learner said it used (its log's "device ..." line), else "unknown"."""
+    log = run / "logs" / "learner.log"
+    found = "unknown"
+    if log.is_file():
+        for line in log.read_text().splitlines():
+            words = line.split()
+            if len(words) > 2 and words[1] == "device":
+                found = words[2]
+    return found
+
+
+def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:
+    """Held-out runs already published under this name must be of this run's checkpoints:
+    the curves average them by version, so another run's would mix in."""
+    from adp.evaluation.results_file import read_records
+
+    mine = str(run.resolve())
+    for path in (heldout, packed):
+        if not path.exists():
+            continue
+        other = {
+            r.policy_path
+            for r in read_records(path)
+            if r.policy_path is not None and not str(Path(r.policy_path).resolve()).startswith(mine)
+        }
+        if other:
+            raise SystemExit(
+                f"{path}: held-out runs of another run's checkpoints ({sorted(other)[0]}, ...); "
+                "move the file away to publish this run under the same name"
+            )
 
 
 def _copy(src: Path, dst: Path) -> None:

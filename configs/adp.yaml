@@ -1,9 +1,11 @@
 # ADP (the standalone DDP/ADP navigation system) on the default (barn) robot, as trained for
-# results/policies/adp.pt (issue 15): configs/barn.yaml (the paper's TD3 and schedule settings, the 75 training worlds,
-# decremental mode) sized for one two-core machine:
-# one actor, a one-thread CPU learner, and a wall budget that fits one session.
-#   adp local --config configs/adp.yaml --run-dir runs/adp-barn
-# The same file runs on a cluster (adp submit --config configs/adp.yaml actors.count=75 ...).
+# results/policies/adp.pt (issue 15): configs/barn.yaml's TD3 and schedule settings, the 75
+# training worlds, decremental mode, sized for one two-core machine: one actor, a one-thread
+# CPU learner, and a wall budget that fits one session.
+#   adp local --config configs/adp.yaml --run-dir runs/adp
+# The other ADP methods are this file with overrides (benchmarks/train.sh lists them), e.g.
+#   adp local --config configs/adp.yaml --run-dir runs/dwa-adp run.name=dwa-adp env.planner=dwa
+# The same command runs on a cluster (adp submit --config configs/adp.yaml actors.count=75 ...).
 run:
   name: adp
   split: train

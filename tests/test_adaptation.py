@@ -51,6 +51,14 @@ def test_summary_finds_a_trend_that_is_there_and_none_that_is_not() -> None:
     flat = adaptation.summarise(_rows(12, 0.0), "decremental")
     assert adaptation.trend(flat["by_speed"]["2"]["spearman_with_free"]["N"]) == "no clear trend"
     assert adaptation.verdict(flat)[0].endswith("): no")
+    # Too few worlds to tell: no interval, no direction read into it.
+    few = adaptation.summarise(_rows(2, -10.0), "decremental")["by_speed"]["2"]
+    assert few["spearman_with_free"]["N"]["rho"] < -0.5
+    assert adaptation.trend(few["spearman_with_free"]["N"]).startswith("too few worlds")
+    # One free-space value: one bin holding every decision.
+    one = [replace(r, decision=replace(r.decision, free=0.5)) for r in _rows(6, 0.0)]
+    (b,) = adaptation.summarise(one, "decremental")["by_speed"]["2"]["bins"]
+    assert b["decisions"] == len(one)
     rising = adaptation.summarise(_rows(12, 10.0), "decremental")
     assert adaptation.trend(rising["by_speed"]["2"]["spearman_with_free"]["N"]) == "rises"
     assert adaptation.verdict(rising)[0].endswith("): no")
@@ -115,7 +123,10 @@ def test_adaptation_command_writes_decisions_summary_and_figure(
     printed = capsys.readouterr().out
     # The DDP schedule is the same everywhere: nothing adapts, and the verdict says so.
     assert "T constant" in printed and "fewer, coarser steps in the open): no" in printed
-    summary = json.loads((tmp_path / "fig" / "ddp.json").read_text())
+    def no_nan(text: str) -> None:
+        raise AssertionError(f"{text} in the summary: not JSON")
+
+    summary = json.loads((tmp_path / "fig" / "ddp.json").read_text(), parse_constant=no_nan)
     assert summary["method"] == "ADP" and summary["plant"] == "barn"
     assert summary["by_speed"]["2"]["runs"] == 2
     rows = adaptation.read_rows(tmp_path / "fig" / "ddp.jsonl.gz")

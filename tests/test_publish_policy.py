@@ -10,6 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from adp.checkpoints import publish_policy as publish_checkpoint
+from adp.policy import ActorSpec, build_actor
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import publish_policy  # noqa: E402
@@ -29,8 +32,14 @@ def _fake_run(run: Path, gap: float) -> None:
         t += 5.0 if k != 2 else gap  # a resumed run: the learner was away between sessions
     text = "\n".join(json.dumps(r) for r in lines) + '\n{"kind": "epis'  # a torn last line
     (run / "metrics" / "learner.jsonl").write_text(text)
-    (run / "checkpoints" / "policy-000006.pt").write_bytes(b"weights")
-    (run / "checkpoints" / "latest.json").write_text(json.dumps({"file": "policy-000006.pt"}))
+    (run / "logs").mkdir()
+    (run / "logs" / "learner.log").write_text("2026-12-18T02:55:04 device cpu (auto: ...)\n")
+    actor = build_actor(ActorSpec(obs_dim=26, action_dim=2, scan_dim=20, pool=4, hidden=(8,)))
+    for v in (5, 6):  # latest.json points at 5: the learner had not yet logged 6 as published
+        publish_checkpoint(
+            run / "checkpoints", actor, version=v, updates=1, transitions_seen=1, config_hash="x"
+        )
+    (run / "checkpoints" / "latest.json").write_text(json.dumps({"file": "policy-000005.pt"}))
 
 
 def test_budget_counts_the_sessions_apart(tmp_path) -> None:
@@ -40,6 +49,12 @@ def test_budget_counts_the_sessions_apart(tmp_path) -> None:
                  "wall_s": 6 * 10 + 4 * 5, "sessions": 2}  # fmt: skip
     # Gaps under the threshold are training time: one session.
     assert publish_policy.budget(tmp_path / "run", 7200.0)["wall_s"] == 60 + 20 + 3600
+    # Up to a given checkpoint: what had happened when it was published.
+    b4 = publish_policy.budget(tmp_path / "run", 120.0, version=4)
+    assert b4 == {"checkpoint_version": 4, "transitions": 303, "updates": 300, "episodes": 4,
+                  "wall_s": 4 * 10 + 2 * 5, "sessions": 2}  # fmt: skip
+    with pytest.raises(SystemExit, match="no checkpoint 9 in"):
+        publish_policy.budget(tmp_path / "run", 120.0, version=9)
     (tmp_path / "run" / "metrics" / "learner.jsonl").write_text('{"kind": 1}\nnot json\n{}\n')
     with pytest.raises(SystemExit, match="learner.jsonl:2: not JSON"):
         publish_policy.budget(tmp_path / "run", 120.0)
@@ -52,10 +67,34 @@ def test_publish_writes_the_policy_its_config_and_budget(tmp_path, monkeypatch) 
                               "configs/debug.yaml", "--skip-curves"])  # fmt: skip
     assert rc == 0
     out = tmp_path / "policies"
-    assert (out / "dbg.pt").read_bytes() == b"weights"
+    run = tmp_path / "run"
+    # The checkpoint latest.json names, with the budget of that checkpoint (not the last
+    # one in the metrics).
+    assert (out / "dbg.pt").read_bytes() == (run / "checkpoints" / "policy-000005.pt").read_bytes()
     assert (out / "dbg.yaml").read_text() == (ROOT / "configs" / "debug.yaml").read_text()
     info = json.loads((out / "dbg.json").read_text())
-    assert info["method"] == "DWA-ADP" and info["sessions"] == 2 and info["updates"] == 500
-    assert info["plant"] == "barn" and info["learner_device"] in ("cpu", "cuda")
+    assert info["method"] == "DWA-ADP" and info["checkpoint_version"] == 5
+    assert info["sessions"] == 2 and info["updates"] == 400
+    assert info["plant"] == "barn" and info["learner_device"] == "cpu"
     assert "source configs/debug.yaml" in info["config"]
     assert not list(out.glob("*.tmp"))
+    # A failure leaves what was published as it was.
+    (run / "checkpoints" / "latest.json").write_text(json.dumps({"file": "policy-000004.pt"}))
+    before = (out / "dbg.json").read_text()
+    with pytest.raises(Exception, match="policy-000004.pt"):
+        publish_policy.main([str(run), "dbg", "DWA-ADP", "--source", "x", "--skip-curves"])
+    assert (out / "dbg.json").read_text() == before
+
+
+def test_held_out_runs_of_another_run_are_refused(tmp_path, monkeypatch) -> None:
+    from eval_support import make_record
+
+    _fake_run(tmp_path / "run", gap=300.0)
+    out = tmp_path / "policies"
+    out.mkdir()
+    monkeypatch.setattr(publish_policy, "OUT", out)
+    other = make_record(policy_path=str(tmp_path / "elsewhere" / "policy-000001.pt"))
+    (out / "dbg_heldout.jsonl").write_text(other.to_json() + "\n")
+    with pytest.raises(SystemExit, match="another run's checkpoints"):
+        publish_policy.main([str(tmp_path / "run"), "dbg", "ADP", "--source", "x"])
+    assert not (out / "dbg.pt").exists()

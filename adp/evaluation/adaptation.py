@@ -40,6 +40,9 @@ BINS = 8
 BOOTSTRAP = 1000
 """Resamples (of worlds) behind each correlation's interval."""
 
+MIN_WORLDS = 5
+"""Fewer worlds give no interval (a resample of one world is that world): no trend is read."""
+
 SCHEDULE_NAMES = {
     "decremental": ("T", "N", "p", "alpha"),
     "incremental": ("T", "N", "p", "alpha"),
@@ -121,6 +124,8 @@ def _world_bootstrap(rows: Sequence[Row], x: np.ndarray, y: np.ndarray, seed: in
     """95 % percentile interval of spearman(x, y) over resamples of the worlds."""
     worlds = np.array([r.world_id for r in rows])
     ids = np.unique(worlds)
+    if ids.size < MIN_WORLDS:
+        return [math.nan, math.nan]
     index = {int(w): np.flatnonzero(worlds == w) for w in ids}
     rng = np.random.default_rng(seed)
     rhos = []
@@ -146,6 +151,8 @@ def summarise(rows: Sequence[Row], mode: str, *, bins: int = BINS, seed: int = 0
         sub = [r for r in rows if r.max_speed == speed]
         free = np.array([r.decision.free for r in sub])
         edges = np.unique(np.quantile(free, np.linspace(0.0, 1.0, bins + 1)))
+        if edges.size < 2:  # one free-space value: one bin
+            edges = np.array([edges[0], edges[0]])
         which = np.clip(np.searchsorted(edges, free, side="right") - 1, 0, edges.size - 2)
         table: list[dict[str, Any]] = []
         for b in range(edges.size - 1):
@@ -181,10 +188,15 @@ def summarise(rows: Sequence[Row], mode: str, *, bins: int = BINS, seed: int = 0
 
 
 def trend(corr: dict) -> str:
-    """ "rises", "falls" (the 95 % interval of rho excludes 0), "no clear trend" or "constant"."""
-    lo, hi = corr["ci95"]
-    if not (math.isfinite(lo) and math.isfinite(hi)):
+    """How a quantity moves with free space: "rises" or "falls" (the 95 % interval of rho
+    excludes 0), "no clear trend", "constant" (no rank correlation: the quantity or free space
+    does not vary) or "too few worlds" (no interval)."""
+    lo, hi = (math.nan if v is None else v for v in corr["ci95"])
+    rho = math.nan if corr["rho"] is None else corr["rho"]
+    if not math.isfinite(rho):
         return "constant"
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return f"too few worlds (< {MIN_WORLDS})"
     if lo > 0:
         return "rises"
     if hi < 0:
@@ -199,7 +211,7 @@ def verdict(summary: dict) -> list[str]:
     lines = []
     for speed, s in summary["by_speed"].items():
         corr = s["spearman_with_free"]
-        parts = [f"{n} {trend(corr[n])} (rho {corr[n]['rho']:+.2f})" for n in corr]
+        parts = [f"{n} {trend(corr[n])}" + _rho_text(corr[n]["rho"]) for n in corr]
         line = f"{speed} m/s, as the free space grows: " + "; ".join(parts)
         if "N" in corr:
             paper = trend(corr["N"]) == "falls" and trend(corr["dt_mean"]) == "rises"
@@ -208,6 +220,26 @@ def verdict(summary: dict) -> list[str]:
             )
         lines.append(line)
     return lines
+
+
+def _rho_text(rho: float | None) -> str:
+    return "" if rho is None or not math.isfinite(rho) else f" (rho {rho:+.2f})"
+
+
+def json_ready(summary: dict) -> dict:
+    """The summary with every NaN (a correlation that does not exist) as None: JSON has no NaN."""
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return v
+
+    out: dict = clean(summary)
+    return out
 
 
 def write_rows(rows: Sequence[Row], path: Path) -> None:
@@ -267,8 +299,8 @@ def plot(summary: dict, path: Path, title: str) -> None:
             lo = [b[n][0] for b in s["bins"]]
             mid = [b[n][1] for b in s["bins"]]
             hi = [b[n][2] for b in s["bins"]]
-            rho = s["spearman_with_free"][n]["rho"]
-            (line,) = ax.plot(x, mid, marker="o", ms=3, label=f"{speed} m/s (rho {rho:+.2f})")
+            label = f"{speed} m/s" + _rho_text(s["spearman_with_free"][n]["rho"])
+            (line,) = ax.plot(x, mid, marker="o", ms=3, label=label)
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15)
         ax.set_xlabel("free space in the scan (mean clipped range / clip)")
         ax.set_ylabel(LABELS.get(n, n))

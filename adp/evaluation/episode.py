@@ -177,13 +177,16 @@ class Decision:
     when the environment measures it, else 0."""
 
 
-def _decision(env: ADPNavEnv, step: int, t: float, scan: np.ndarray, info: dict) -> Decision:
+def _decision(
+    env: ADPNavEnv, step: int, t: float, scan: np.ndarray, cycles: int, info: dict
+) -> Decision:
+    """The Decision of a step that ran `cycles` planner cycles and returned `info`."""
     clip = float(env.cfg.laser_clip)
     dts = np.asarray(info["dts"], dtype=np.float64)
     if env.episode.latency is not None:
         compute_ms = float(info["latency_ms"])
     else:
-        compute_ms = float(info["planner_us"]) / 1e3 / max(1, env.cycles_per_decision)
+        compute_ms = float(info["planner_us"]) / 1e3 / max(1, cycles)
     return Decision(
         step=step,
         t=float(t),
@@ -233,12 +236,13 @@ def run_episode(
     while True:
         action = source.fn(obs)
         scan = np.array(env.episode.scan, copy=True) if trace is not None else None
-        t_decision = env.sim.sim_time
+        t_decision, cycles = env.sim.sim_time, env.episode.cycles
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         ep = env.episode
         if trace is not None and scan is not None:
-            trace.append(_decision(env, steps - 1, t_decision, scan, info))
+            cycles = env.episode.cycles - cycles
+            trace.append(_decision(env, steps - 1, t_decision, scan, cycles, info))
         us_max = max(us_max, ep.planner_ns_max / 1e3)
         if plan_every and steps % plan_every == 0 and ep.last is not None:
             xy = to_world_frame(ep.last.result.best_trajectory[:, :2], ep.last.pose)

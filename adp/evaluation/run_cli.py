@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 from dataclasses import replace
@@ -224,9 +223,10 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
         verdict=adaptation.verdict(summary),
     )
     adaptation.write_rows(rows, prefix.with_name(prefix.name + ".jsonl.gz"))
-    from adp.fileio import atomic_write_text
+    from adp.fileio import atomic_write_json
 
-    atomic_write_text(prefix.with_name(prefix.name + ".json"), json.dumps(summary, indent=1) + "\n")
+    summary = adaptation.json_ready(summary)
+    atomic_write_json(prefix.with_name(prefix.name + ".json"), summary)
     adaptation.plot(
         summary,
         prefix.with_name(prefix.name + ".png"),
