@@ -1,7 +1,9 @@
 """Issue 14's report on the barn baselines: Table I speed by speed beside the paper's and the
 ideal plant's, the planning latency per method, and whether uniform dt and DDP differ.
 
-Reads the committed baseline runs of both robots (``benchmarks/baselines.sh``) and the paper's
+Reads the committed baseline runs of both robots (``benchmarks/baselines.sh``; with more
+``--barn`` / ``--ideal`` files, the trained policies' runs too, as ``benchmarks/tables.sh``
+passes them for issue 15's Table I) and the paper's
 Table I as printed (``benchmarks/data/paper_table1.csv``), and writes
 ``results/tables/baselines_vs_paper.md`` (markdown for the README) and
 ``results/tables/baselines_vs_paper.json``.  Every cell of ours is the paper's protocol as
@@ -43,12 +45,16 @@ def read_paper(path: Path) -> dict[tuple[str, float], dict[str, float]]:
     return out
 
 
-def ours(path: Path, plant: str) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
-    """Per (method, speed) the protocol's cells, in the paper's units; and the records."""
+def ours(
+    paths: list[Path], plant: str
+) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
+    """Per (method, speed) the protocol's cells, in the paper's units; and the records (the
+    runs of `paths` on `plant`)."""
     from adp.evaluation.protocol import drop_duplicates, summarize
     from adp.evaluation.results_file import read_records
 
-    records = [r for r in drop_duplicates(read_records(path)) if r.plant == plant]
+    every = [r for path in paths for r in read_records(path)]
+    records = [r for r in drop_duplicates(every) if r.plant == plant]
     cells = {}
     for (method, speed), c in summarize(records).items():
         m = c.metrics
@@ -112,9 +118,9 @@ def markdown(
     pairs: list[dict[str, Any]],
 ) -> str:
     speeds = sorted({s for _, s in barn})
-    methods = list(dict.fromkeys(m for m, _ in sorted(barn)))
-    order = ["DWA", "DWA-DDP", "MPPI", "MPPI-DDP", "Log-MPPI", "Log-MPPI-DDP", "DDP"]
-    methods = [m for m in order if m in methods] + [m for m in methods if m not in order]
+    from adp.evaluation.method_names import ordered_methods
+
+    methods = ordered_methods(m for m, _ in barn)
     runs = min(int(c["runs_per_world"]) for c in barn.values())
     lines = []
     for s in speeds:
@@ -183,8 +189,20 @@ def markdown(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--barn", type=Path, default=ROOT / "results/eval/baselines_barn.jsonl.gz")
-    ap.add_argument("--ideal", type=Path, default=ROOT / "results/eval/baselines_ideal.jsonl.gz")
+    ap.add_argument(
+        "--barn",
+        type=Path,
+        nargs="+",
+        default=[ROOT / "results/eval/baselines_barn.jsonl.gz"],
+        help="results files whose barn-plant runs make the barn columns (baselines, policies)",
+    )
+    ap.add_argument(
+        "--ideal",
+        type=Path,
+        nargs="+",
+        default=[ROOT / "results/eval/baselines_ideal.jsonl.gz"],
+        help="results files whose ideal-plant runs make the ideal columns",
+    )
     ap.add_argument("--paper", type=Path, default=ROOT / "benchmarks/data/paper_table1.csv")
     ap.add_argument("--out", type=Path, default=ROOT / "results/tables/baselines_vs_paper")
     args = ap.parse_args(argv)
@@ -192,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     barn, barn_records = ours(args.barn, "barn")
     ideal, _ = ours(args.ideal, "ideal")
     if not barn:
-        raise SystemExit(f"{args.barn}: no runs on the barn plant")
+        raise SystemExit(f"{', '.join(map(str, args.barn))}: no runs on the barn plant")
     lat = latency(barn_records)
     pairs = uniform_vs_ddp(barn_records, sorted({s for _, s in barn}))
     text = markdown(paper, barn, ideal, lat, pairs)

@@ -8,7 +8,8 @@
 # (results/eval/NAME.jsonl.gz, written by benchmarks/policies.sh); Table III (ADP-Unc / Dec /
 # Inc; ADP-25 / 75; ADP's runs fill ADP-Dec and ADP-75) from the ADP variants' runs. Each in
 # Markdown, LaTeX and CSV under results/tables/table{1,2,3}_barn.*. The paired differences
-# against the DDP counterparts are benchmarks/policies.sh's results/eval/NAME_vs_*_barn.md.
+# against the DDP counterparts are benchmarks/policies.sh's results/eval/NAME_vs_*_barn.md;
+# results/tables/table1_vs_paper.md puts Table I beside the ideal plant's and the paper's.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ADP=${ADP:-.venv/bin/adp}
@@ -33,4 +34,9 @@ if [ "${#ABLATION[@]}" -gt 0 ]; then
             --methods ADP-Unc,ADP-Dec,ADP-Inc,ADP-25,ADP-75 --out "$OUT/table3_barn.$fmt"
     done
 fi
+# Table I speed by speed beside the ideal plant's runs and the paper's (benchmarks/barn_report.py).
+IDEAL=(results/eval/baselines_ideal.jsonl.gz)
+for f in results/eval/ideal/*.jsonl.gz; do [ -f "$f" ] && IDEAL+=("$f"); done
+.venv/bin/python benchmarks/barn_report.py --barn "${MAIN[@]}" --ideal "${IDEAL[@]}" \
+    --out "$OUT/table1_vs_paper" >/dev/null
 cat "$OUT/table1_barn.md"

@@ -71,3 +71,10 @@ def test_report_cells_latency_and_pairs(tmp_path: Path) -> None:
     md = out.with_suffix(".md").read_text()
     assert "| MPPI-DDP | 75.0 | 100.0 | 90.5 |" in md
     assert "| MPPI | 100.0 | – | – |" in md
+    # A policy's runs in a second file join the table in the paper's order (after MPPI-DDP).
+    policy = tmp_path / "policy.jsonl"
+    policy.write_text("".join(_run("MPPI-ADP", w, 0, "barn", True, 0.4) + "\n" for w in range(4)))
+    assert barn_report.main(["--barn", str(barn), str(policy), "--ideal", str(ideal), "--paper",
+                             str(paper), "--out", str(out)]) == 0  # fmt: skip
+    rows = [x.split(" | ")[0] for x in out.with_suffix(".md").read_text().splitlines()]
+    assert rows.index("| MPPI-DDP") < rows.index("| MPPI-ADP")
