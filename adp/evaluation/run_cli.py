@@ -323,15 +323,8 @@ def register_run(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]
     p.set_defaults(func=cmd_run)
 
 
-def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = subparsers.add_parser(
-        "eval",
-        help="evaluate a method over worlds, speeds and seeds into a JSONL results file",
-        description="Run --runs runs per world and max speed in --workers processes, appending "
-        "one JSON line per run to --out; rerunning with the same --out skips recorded runs. "
-        "SIGTERM/SIGUSR1/SIGUSR2 (a SLURM time limit) start no new run, record those in "
-        "flight and exit 0.",
-    )
+def _add_runs(p: argparse.ArgumentParser, *, speeds: list[float], runs: int) -> None:
+    """The arguments of many runs: method and policy, worlds or split, ids, speeds, runs."""
     _add_common(p)
     where = p.add_mutually_exclusive_group()
     where.add_argument(
@@ -346,13 +339,28 @@ def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser
     p.add_argument(
         "--ids", type=parse_ids, default=None, help="only these world ids, e.g. 0,6,12 or 10-20"
     )
+    shown = ",".join(f"{v:.1f}" for v in speeds)
     p.add_argument(
         "--max-speed",
         type=_float_list,
-        default=[1.5],
-        help="comma-separated maximum speeds, m/s (default 1.5)",
+        default=list(speeds),
+        help=f"comma-separated maximum speeds, m/s (default {shown})",
     )
-    p.add_argument("--runs", type=int, default=20, help="runs per world and speed (default 20)")
+    p.add_argument(
+        "--runs", type=int, default=runs, help=f"runs per world and speed (default {runs})"
+    )
+
+
+def register_eval(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    p = subparsers.add_parser(
+        "eval",
+        help="evaluate a method over worlds, speeds and seeds into a JSONL results file",
+        description="Run --runs runs per world and max speed in --workers processes, appending "
+        "one JSON line per run to --out; rerunning with the same --out skips recorded runs. "
+        "SIGTERM/SIGUSR1/SIGUSR2 (a SLURM time limit) start no new run, record those in "
+        "flight and exit 0.",
+    )
+    _add_runs(p, speeds=[1.5], runs=20)
     p.add_argument(
         "--label",
         type=_label,
@@ -376,27 +384,7 @@ def register_adaptation(subparsers: argparse._SubParsersAction[argparse.Argument
         "write OUT.jsonl.gz (the decisions), OUT.json (binned medians and rank correlations "
         "with free space, bootstrap intervals over worlds) and OUT.png (the figure).",
     )
-    _add_common(p)
-    where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--worlds", default=None, help="world directory (default: the default worlds)"
-    )
-    where.add_argument(
-        "--split",
-        choices=("train", "test", "hard50", "all"),
-        default=None,
-        help="a split of the official BARN worlds (needs ADP_BARN_DIR or ../shared/barn)",
-    )
-    p.add_argument(
-        "--ids", type=parse_ids, default=None, help="only these world ids, e.g. 0,6,12 or 10-20"
-    )
-    p.add_argument(
-        "--max-speed",
-        type=_float_list,
-        default=[1.0, 1.5, 2.0],
-        help="comma-separated maximum speeds, m/s (default 1.0,1.5,2.0)",
-    )
-    p.add_argument("--runs", type=int, default=1, help="runs per world and speed (default 1)")
+    _add_runs(p, speeds=[1.0, 1.5, 2.0], runs=1)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--out", required=True, help="output prefix: OUT.jsonl.gz, OUT.json and OUT.png")
     p.set_defaults(func=cmd_adaptation)
