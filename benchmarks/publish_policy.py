@@ -101,11 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_config(run / "config.yaml")
     device = _learner_device(run)
     split = cfg.run.split
+    from adp.worlds.splits import split_ids
+
     worlds = (
         f"{len(cfg.run.world_ids)} worlds of the official {split} split: "
         + ",".join(str(i) for i in cfg.run.world_ids)
         if cfg.run.world_ids
-        else f"the worlds of the official {split} split"
+        else f"the {len(split_ids(split))} worlds of the official {split} split"
     )
     info = {
         "policy": f"results/policies/{name}.pt",
@@ -121,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         "learner_threads": cfg.learner.threads,
         "learner_device": device,
         "training_worlds": f"{worlds}, max speeds "
-        + ", ".join(f"{s:g}" for s in cfg.actors.max_speeds)
+        + ", ".join(f"{s:.1f}" for s in cfg.actors.max_speeds)
         + " m/s in turn",
         "curves": f"results/policies/{name}_curves.png (numbers in {name}_curves.json; archived "
         f"checkpoints on 12 fixed training worlds, noise-free, in {name}_heldout.jsonl.gz)",
