@@ -7,13 +7,16 @@ import signal
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import get_args
+from typing import TYPE_CHECKING, get_args
 
 from adp.config.schema import ActionsConfig, EnvConfig, Plant
 from adp.errors import EvaluationError as EvalError
 from adp.errors import WorldError
 from adp.evaluation.cli import _float_list, parse_ids
 from adp.jobenv import stop_signals_noted
+
+if TYPE_CHECKING:
+    from adp.evaluation.runner import EvalPlan
 
 
 def _worlds(args: argparse.Namespace) -> tuple[Path, str, list[int]]:
@@ -133,34 +136,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _eval(args: argparse.Namespace, early: list[int]) -> int:
-    from adp.evaluation.runner import EvalPlan, StopRequest, run_eval
+    from adp.evaluation.runner import StopRequest, run_eval
     from adp.methods import get_method
 
     try:
         get_method(args.method)
     except ValueError as exc:
         raise EvalError(str(exc)) from None
-    if args.worlds is None and args.split is None:
-        args.worlds = None  # the default worlds
-    directory, name, ids = _worlds(args)
-    if args.policy not in (None, "ddp"):
-        from adp.evaluation.episode import resolve_policy_path
-
-        args.policy = resolve_policy_path(args.policy)
-    env_cfg, actions = _environment(args)
-    plan = EvalPlan(
-        method=args.method,
-        world_dir=directory,
-        world_dir_name=name,
-        world_ids=tuple(ids),
-        max_speeds=tuple(args.max_speed),
-        runs=args.runs,
-        base_seed=args.seed,
-        policy=args.policy,
-        env=env_cfg,
-        actions=actions,
-        label=args.label,
-    )
+    plan = _plan(args, args.method, args.label)
     if args.slurm:
         return _submit_slurm(args, plan)
     out = Path(args.out)
@@ -172,9 +155,35 @@ def _eval(args: argparse.Namespace, early: list[int]) -> int:
     return 0
 
 
+def _plan(args: argparse.Namespace, method: str, label: str | None = None) -> EvalPlan:
+    """The runs --worlds/--split/--ids x --max-speed x --runs ask for, of `method` with
+    --policy (a run directory resolved to its latest checkpoint) in its environment."""
+    from adp.evaluation.runner import EvalPlan
+
+    directory, name, ids = _worlds(args)
+    if args.policy not in (None, "ddp"):
+        from adp.evaluation.episode import resolve_policy_path
+
+        args.policy = resolve_policy_path(args.policy)
+    env_cfg, actions = _environment(args)
+    return EvalPlan(
+        method=method,
+        world_dir=directory,
+        world_dir_name=name,
+        world_ids=tuple(ids),
+        max_speeds=tuple(args.max_speed),
+        runs=args.runs,
+        base_seed=args.seed,
+        policy=args.policy,
+        env=env_cfg,
+        actions=actions,
+        label=label,
+    )
+
+
 def cmd_adaptation(args: argparse.Namespace) -> int:
     from adp.evaluation import adaptation
-    from adp.evaluation.runner import EvalPlan, eval_env_config, traced_runs
+    from adp.evaluation.runner import traced_runs
     from adp.methods import get_method
 
     try:
@@ -185,24 +194,7 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
         raise EvalError(f"method {method.name} has a fixed schedule: nothing adapts")
     if args.policy is None:
         raise EvalError(f"method {method.name} needs --policy CHECKPOINT")
-    if args.policy != "ddp":
-        from adp.evaluation.episode import resolve_policy_path
-
-        args.policy = resolve_policy_path(args.policy)
-    directory, name, ids = _worlds(args)
-    env_cfg, actions = _environment(args)
-    plan = EvalPlan(
-        method=method.name,
-        world_dir=directory,
-        world_dir_name=name,
-        world_ids=tuple(ids),
-        max_speeds=tuple(args.max_speed),
-        runs=args.runs,
-        base_seed=args.seed,
-        policy=args.policy,
-        env=eval_env_config(env_cfg),
-        actions=actions,
-    )
+    plan = _plan(args, method.name)
     prefix = Path(args.out)
     prefix.parent.mkdir(parents=True, exist_ok=True)
     total = len(plan.tasks())
@@ -216,8 +208,9 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
     summary.update(
         method=method.name,
         policy=args.policy,
-        plant=(env_cfg or EnvConfig()).plant,
-        worlds=f"{name} ({len(ids)} worlds{', ' + args.split + ' split' if args.split else ''})",
+        plant=(plan.env or EnvConfig()).plant,
+        worlds=f"{plan.world_dir_name} ({len(plan.world_ids)} worlds"
+        + (f", {args.split} split)" if args.split else ")"),
         runs_per_world=args.runs,
         seed=args.seed,
         verdict=adaptation.verdict(summary),
