@@ -135,20 +135,22 @@ def atomic_write_json(
     atomic_write_text(path, text, overwrite=overwrite, durable=durable)
 
 
-def _finite(obj: Any) -> Any:
-    # Browsers' JSON.parse rejects NaN/Infinity; a diverging loss is logged as null instead.
+def finite_json(obj: Any) -> Any:
+    """``obj`` with every NaN and infinity as None (JSON null), in dicts, lists and tuples.
+    JSON has no NaN and browsers' JSON.parse rejects it: a diverging loss, or a correlation
+    that does not exist, is written as null instead."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
+        return {k: finite_json(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
+        return [finite_json(v) for v in obj]
     return obj
 
 
 def append_jsonl(path: str | Path, record: dict[str, Any]) -> None:
     """Append ``record`` as one JSON line with a single O_APPEND write (non-finite floats -> null)."""
-    line = (json.dumps(_finite(record), separators=(",", ":"), allow_nan=False) + "\n").encode()
+    line = (json.dumps(finite_json(record), separators=(",", ":"), allow_nan=False) + "\n").encode()
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
         view = memoryview(line)

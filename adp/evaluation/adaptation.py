@@ -33,6 +33,7 @@ import numpy as np
 from adp.errors import EvaluationError
 from adp.evaluation.episode import Decision
 from adp.evaluation.records import RunRecord
+from adp.fileio import atomic_open
 
 BINS = 8
 """Equal-count bins of free space per speed in the summary and the figure."""
@@ -154,6 +155,7 @@ def summarise(rows: Sequence[Row], mode: str, *, bins: int = BINS, seed: int = 0
         if edges.size < 2:  # one free-space value: one bin
             edges = np.array([edges[0], edges[0]])
         which = np.clip(np.searchsorted(edges, free, side="right") - 1, 0, edges.size - 2)
+        vals = {n: values(sub, n, mode) for n in names}
         table: list[dict[str, Any]] = []
         for b in range(edges.size - 1):
             m = which == b
@@ -166,16 +168,12 @@ def summarise(rows: Sequence[Row], mode: str, *, bins: int = BINS, seed: int = 0
                 "decisions": int(m.sum()),
             }
             for n in names:
-                q = np.quantile(values(sub, n, mode)[m], [0.25, 0.5, 0.75])
+                q = np.quantile(vals[n][m], [0.25, 0.5, 0.75])
                 entry[n] = [float(v) for v in q]
             table.append(entry)
         corr = {}
-        for n in names:
-            y = values(sub, n, mode)
-            corr[n] = {
-                "rho": spearman(free, y),
-                "ci95": _world_bootstrap(sub, free, y, seed),
-            }
+        for n, y in vals.items():
+            corr[n] = {"rho": spearman(free, y), "ci95": _world_bootstrap(sub, free, y, seed)}
         runs = {(r.world_id, r.seed) for r in sub}
         speeds[f"{speed:g}"] = {
             "runs": len(runs),
@@ -226,33 +224,15 @@ def _rho_text(rho: float | None) -> str:
     return "" if rho is None or not math.isfinite(rho) else f" (rho {rho:+.2f})"
 
 
-def json_ready(summary: dict) -> dict:
-    """The summary with every NaN (a correlation that does not exist) as None: JSON has no NaN."""
-
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, list | tuple):
-            return [clean(x) for x in v]
-        return v
-
-    out: dict = clean(summary)
-    return out
-
-
 def write_rows(rows: Sequence[Row], path: Path) -> None:
-    """One JSON line per decision, gzipped, written atomically (a temp file, then rename)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with gzip.open(tmp, "wt", encoding="utf-8", compresslevel=9) as f:
+    """One JSON line per decision, gzipped, written atomically (adp.fileio.atomic_open)."""
+    with atomic_open(path, "wb") as handle, gzip.GzipFile(fileobj=handle, mode="wb") as gz:
         for r in rows:
             d = asdict(r.decision)
             line: dict[str, Any] = {"world_id": r.world_id, "max_speed": r.max_speed}
             line.update(seed=r.seed, outcome=r.outcome)
             line.update({k: _rounded(v) for k, v in d.items()})
-            f.write(json.dumps(line, separators=(",", ":")) + "\n")
-    tmp.replace(path)
+            gz.write((json.dumps(line, separators=(",", ":")) + "\n").encode())
 
 
 def read_rows(path: Path) -> list[Row]:
@@ -310,7 +290,6 @@ def plot(summary: dict, path: Path, title: str) -> None:
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format="png", dpi=110)
     plt.close(fig)
-    tmp.replace(path)

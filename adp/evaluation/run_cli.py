@@ -216,9 +216,9 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
         verdict=adaptation.verdict(summary),
     )
     adaptation.write_rows(rows, prefix.with_name(prefix.name + ".jsonl.gz"))
-    from adp.fileio import atomic_write_json
+    from adp.fileio import atomic_write_json, finite_json
 
-    summary = adaptation.json_ready(summary)
+    summary = finite_json(summary)
     atomic_write_json(prefix.with_name(prefix.name + ".json"), summary)
     adaptation.plot(
         summary,
