@@ -132,10 +132,12 @@ def main(argv: list[str] | None = None) -> int:
     packed = OUT / f"{name}_heldout.jsonl.gz"
     if not args.skip_curves:
         _check_heldout(packed, heldout, run)
+    from adp.fileio import atomic_open, atomic_write_bytes, atomic_write_json
+
     OUT.mkdir(parents=True, exist_ok=True)
-    _copy(checkpoint, OUT / f"{name}.pt")
-    _copy(run / "config.yaml", OUT / f"{name}.yaml")
-    _write(OUT / f"{name}.json", json.dumps(info, indent=2) + "\n")
+    atomic_write_bytes(OUT / f"{name}.pt", checkpoint.read_bytes())
+    atomic_write_bytes(OUT / f"{name}.yaml", (run / "config.yaml").read_bytes())
+    atomic_write_json(OUT / f"{name}.json", info)
     print(json.dumps(info, indent=2))
     if args.skip_curves:
         return 0
@@ -150,10 +152,12 @@ def main(argv: list[str] | None = None) -> int:
     ]  # fmt: skip
     print(" ".join(cmd), file=sys.stderr)
     subprocess.run(cmd, check=True)
-    tmp = packed.with_name(packed.name + ".tmp")
-    with open(heldout, "rb") as src, gzip.GzipFile(tmp, "wb", 9, mtime=0) as dst:
+    with (
+        open(heldout, "rb") as src,
+        atomic_open(packed, "wb") as handle,
+        gzip.GzipFile(fileobj=handle, mode="wb", compresslevel=9, mtime=0) as dst,
+    ):
         shutil.copyfileobj(src, dst)
-    tmp.replace(packed)
     return 0
 
 
@@ -174,32 +178,20 @@ def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:
     the curves average them by version, so another run's would mix in."""
     from adp.evaluation.results_file import read_records
 
-    mine = str(run.resolve())
+    mine = run.resolve()
     for path in (heldout, packed):
         if not path.exists():
             continue
         other = {
             r.policy_path
             for r in read_records(path)
-            if r.policy_path is not None and not str(Path(r.policy_path).resolve()).startswith(mine)
+            if r.policy_path is not None and not Path(r.policy_path).resolve().is_relative_to(mine)
         }
         if other:
             raise SystemExit(
                 f"{path}: held-out runs of another run's checkpoints ({sorted(other)[0]}, ...); "
                 "move the file away to publish this run under the same name"
             )
-
-
-def _copy(src: Path, dst: Path) -> None:
-    tmp = dst.with_name(dst.name + ".tmp")
-    shutil.copyfile(src, tmp)
-    tmp.replace(dst)
-
-
-def _write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 if __name__ == "__main__":

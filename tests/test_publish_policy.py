@@ -93,7 +93,8 @@ def test_held_out_runs_of_another_run_are_refused(tmp_path, monkeypatch) -> None
     out = tmp_path / "policies"
     out.mkdir()
     monkeypatch.setattr(publish_policy, "OUT", out)
-    other = make_record(policy_path=str(tmp_path / "elsewhere" / "policy-000001.pt"))
+    # runs/run-2 is another run, though its path starts with runs/run's
+    other = make_record(policy_path=str(tmp_path / "run-2" / "checkpoints" / "policy-000001.pt"))
     (out / "dbg_heldout.jsonl").write_text(other.to_json() + "\n")
     with pytest.raises(SystemExit, match="another run's checkpoints"):
         publish_policy.main([str(tmp_path / "run"), "dbg", "ADP", "--source", "x"])
