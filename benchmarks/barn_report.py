@@ -50,11 +50,17 @@ def ours(
 ) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
     """Per (method, speed) the protocol's cells, in the paper's units; and the records (the
     runs of `paths` on `plant`)."""
-    from adp.evaluation.protocol import drop_duplicates, summarize
+    from adp.evaluation.protocol import drop_duplicates
     from adp.evaluation.results_file import read_records
 
     every = [r for path in paths for r in read_records(path)]
     records = [r for r in drop_duplicates(every) if r.plant == plant]
+    return _cells(records)
+
+
+def _cells(records: list[Any]) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
+    from adp.evaluation.protocol import summarize
+
     cells = {}
     for (method, speed), c in summarize(records).items():
         m = c.metrics
@@ -106,6 +112,54 @@ def uniform_vs_ddp(records: list[Any], speeds: list[float]) -> list[dict[str, An
     return out
 
 
+def scaled_ot(records: list[Any]) -> list[Any]:
+    """The runs rescored with OT taken at the run's own maximum speed, L / max_speed, instead
+    of REFERENCE's L / 2 m/s (`geometry.OT_SPEED`): the convention the paper's scores point to
+    (see `score_convention`)."""
+    from dataclasses import replace
+
+    from adp.evaluation.score import run_score
+    from adp.worlds.geometry import OT_SPEED
+
+    out = []
+    for r in records:
+        ot = r.optimal_time_s * OT_SPEED / r.max_speed
+        out.append(replace(r, optimal_time_s=ot, score=run_score(r.success, r.time_s, ot)))
+    return out
+
+
+def score_convention(
+    paper: dict[tuple[str, float], dict[str, float]],
+    barn: dict[tuple[str, float], dict[str, float]],
+    barn_records: list[Any],
+) -> list[dict[str, Any]]:
+    """Per (method, speed) of the paper's Table I: its score beside half its success rate,
+    which the score equals when every successful run scores the maximum 0.5 (AT within 2 OT);
+    and ours beside the same bound and beside our runs rescored with OT at the run's speed.
+    Under REFERENCE's OT = L / 2 m/s a run at 1.0 m/s scores 0.5 only when it keeps close to
+    its top speed over the whole path."""
+    from adp.worlds.geometry import OT_SPEED
+
+    rescored, _ = _cells(scaled_ot(barn_records))
+    lengths = {(r.world_dir, r.world_id): r.optimal_time_s * OT_SPEED for r in barn_records}
+    out: list[dict[str, Any]] = []
+    for (m, s), p in sorted(paper.items()):
+        row: dict[str, Any] = {
+            "method": m,
+            "max_speed": s,
+            "paper_score": p["avg_score"],
+            "paper_half_success": 0.005 * p["success_pct"],
+            "paper_time_s": p["avg_time_s"],
+        }
+        if (m, s) in barn:
+            row["barn_score"] = barn[(m, s)]["avg_score"]
+            row["barn_half_success"] = 0.005 * barn[(m, s)]["success_pct"]
+            row["barn_score_ot_at_speed"] = rescored[(m, s)]["avg_score"]
+            row["path_m"] = [min(lengths.values()), max(lengths.values())]
+        out.append(row)
+    return out
+
+
 def _fmt(v: float | None, digits: int) -> str:
     return "–" if v is None or math.isnan(v) else f"{v:.{digits}f}"
 
@@ -116,6 +170,7 @@ def markdown(
     ideal: dict[tuple[str, float], dict[str, float]],
     lat: dict[str, dict[str, float]],
     pairs: list[dict[str, Any]],
+    convention: list[dict[str, Any]] | None = None,
 ) -> str:
     speeds = sorted({s for _, s in barn})
     from adp.evaluation.method_names import ordered_methods
@@ -184,7 +239,51 @@ def markdown(
                 cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
+    if convention:
+        lines += convention_markdown(convention)
     return "\n".join(lines)
+
+
+def convention_markdown(rows: list[dict[str, Any]]) -> list[str]:
+    """The score-convention section of the report (see `score_convention`)."""
+    from adp.worlds.geometry import OT_SPEED
+
+    gap = max(abs(r["paper_score"] - r["paper_half_success"]) for r in rows)
+    slow = min(r["max_speed"] for r in rows)
+    ours = [r for r in rows if "barn_score" in r]
+    lo, hi = ours[0]["path_m"] if ours else (math.nan, math.nan)
+
+    def below(rs: list[dict[str, Any]], key: str) -> float:
+        return max((r["barn_half_success"] - r[key] for r in rs), default=math.nan)
+
+    top = [r for r in ours if r["max_speed"] == OT_SPEED]
+    lines = [
+        "**The paper's scores against its success rates.** A run scores at most 0.5, exactly "
+        "0.5 when its time is within twice the optimal time, so a method's score is at most "
+        "half its success rate. Every score of the paper's Table I is within "
+        f"{gap:.3f} of that bound, at every speed: nearly every successful run of the paper "
+        f"scored the maximum. Ours fall up to {below(ours, 'barn_score'):.3f} below it. With "
+        f"REFERENCE's OT = L / {OT_SPEED:g} m/s (L {lo:.1f}-{hi:.1f} m on these worlds) a run "
+        f"at {slow:.1f} m/s reaches the bound only if it keeps close to its top speed over "
+        "the whole path, and the paper does not say how it took OT at its lower speeds. The "
+        "last column rescores our runs with OT at the run's own top speed (L / max_speed, "
+        f"REFERENCE's own at {OT_SPEED:g} m/s) to show how much of the gap that convention "
+        f"would explain. At {OT_SPEED:g} m/s, where the two agree, ours stay up to "
+        f"{below(top, 'barn_score_ot_at_speed'):.3f} below the bound, so there the gap lies in "
+        "the times themselves. Our tables keep REFERENCE's OT.",
+        "",
+        "| Method | m/s | paper score | paper ½·success | ours score | ours ½·success "
+        "| ours, OT at the run's speed |",
+        "|:--|--:|--:|--:|--:|--:|--:|",
+    ]
+    for r in ours:
+        lines.append(
+            f"| {r['method']} | {r['max_speed']:.1f} | {r['paper_score']:.3f} "
+            f"| {r['paper_half_success']:.3f} | {r['barn_score']:.3f} "
+            f"| {r['barn_half_success']:.3f} | {r['barn_score_ot_at_speed']:.3f} |"
+        )
+    lines.append("")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -213,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"{', '.join(map(str, args.barn))}: no runs on the barn plant")
     lat = latency(barn_records)
     pairs = uniform_vs_ddp(barn_records, sorted({s for _, s in barn}))
-    text = markdown(paper, barn, ideal, lat, pairs)
+    convention = score_convention(paper, barn, barn_records)
+    text = markdown(paper, barn, ideal, lat, pairs, convention)
     from bench_io import write_result
 
     from adp.fileio import atomic_write_text
@@ -234,6 +334,7 @@ def main(argv: list[str] | None = None) -> int:
             "paper": keyed(paper),
             "latency_ms": lat,
             "uniform_vs_ddp": pairs,
+            "score_convention": convention,
         },
     )
     return 0

@@ -78,3 +78,44 @@ def test_report_cells_latency_and_pairs(tmp_path: Path) -> None:
                              str(paper), "--out", str(out)]) == 0  # fmt: skip
     rows = [x.split(" | ")[0] for x in out.with_suffix(".md").read_text().splitlines()]
     assert rows.index("| MPPI-DDP") < rows.index("| MPPI-ADP")
+
+
+def test_score_convention_rescores_with_ot_at_the_run_speed(tmp_path: Path) -> None:
+    """The report sets the paper's scores beside half its success rates, and ours beside the
+    same bound and beside our runs rescored with OT = L / max_speed: a 15 s run on a 10 m path
+    (OT 5 s at 2 m/s) scores 5 / 15 at 1.0 m/s, and 0.5 with OT at 1.0 m/s (10 s)."""
+    from dataclasses import replace
+
+    from adp.evaluation.score import run_score
+
+    base = RunRecord.from_json(_run("DDP", 0, 0, "barn", True, 0.5))
+    lines = []
+    for speed in (1.0, 2.0):
+        for w in range(3):
+            r = replace(base, world_id=w, max_speed=speed, time_s=15.0, optimal_time_s=5.0,
+                        score=run_score(True, 15.0, 5.0))  # fmt: skip
+            lines.append(r.to_json())
+    barn = tmp_path / "barn.jsonl"
+    barn.write_text("\n".join(lines) + "\n")
+    ideal = tmp_path / "ideal.jsonl"
+    ideal.write_text(_run("DDP", 0, 0, "ideal", True, 0.0) + "\n")
+    paper = tmp_path / "paper.csv"
+    paper.write_text(
+        "# test\nmethod,max_speed,success_pct,avg_time_s,avg_score,collision_pct,timeout_pct\n"
+        "DDP,1.0,95.40,14.30,0.473,1.0,3.6\nDDP,2.0,93.00,11.30,0.465,5.0,2.0\n"
+    )
+    out = tmp_path / "report"
+    args = ["--barn", str(barn), "--ideal", str(ideal), "--paper", str(paper), "--out", str(out)]
+    assert barn_report.main(args) == 0
+    rows = {r["max_speed"]: r for r in json.loads(out.with_suffix(".json").read_text())[
+        "score_convention"]}  # fmt: skip
+    assert abs(rows[1.0]["paper_half_success"] - 0.477) < 1e-12
+    assert abs(rows[1.0]["barn_score"] - 1 / 3) < 1e-12
+    assert rows[1.0]["barn_half_success"] == 0.5
+    assert rows[1.0]["barn_score_ot_at_speed"] == 0.5  # OT 10 s: 15 s is within 2 OT
+    assert abs(rows[2.0]["barn_score_ot_at_speed"] - 1 / 3) < 1e-12  # at 2 m/s: REFERENCE's OT
+    assert rows[1.0]["path_m"] == [10.0, 10.0]
+    md = out.with_suffix(".md").read_text()
+    assert "within 0.004 of that bound" in md  # |0.473 - 0.477|
+    assert "| DDP | 1.0 | 0.473 | 0.477 | 0.333 | 0.500 | 0.500 |" in md
+    assert "ours stay up to 0.167 below the bound" in md  # 0.5 - 1/3 at 2 m/s
