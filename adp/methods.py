@@ -68,6 +68,21 @@ def get_method(name: str) -> Method:
         raise ValueError(f"unknown method {name!r}; known methods: {', '.join(METHODS)}") from None
 
 
+def ddp_counterpart(name: str) -> str:
+    """The hand-made-schedule method an ADP method is measured against: the one with the DDP
+    schedule on the same planner, with or without the standalone system as it has (MPPI-ADP:
+    MPPI-DDP; ADP and its ablation variants: DDP).  ValueError for a method without a policy."""
+    m = get_method(name)
+    if not m.needs_policy:
+        raise ValueError(f"{name} has no learned schedule, so no DDP counterpart")
+    (found,) = [
+        c.name
+        for c in METHODS.values()
+        if c.schedule == "ddp" and (c.planner, c.system) == (m.planner, m.system)
+    ]
+    return found
+
+
 def make_controller(
     planner: str,
     *,

@@ -9,7 +9,9 @@
 # Inc; ADP-25 / 75; ADP's runs fill ADP-Dec and ADP-75) from the ADP variants' runs. Each in
 # Markdown, LaTeX and CSV under results/tables/table{1,2,3}_barn.*. The paired differences
 # against the DDP counterparts are benchmarks/policies.sh's results/eval/NAME_vs_*_barn.md;
-# results/tables/table1_vs_paper.md puts Table I beside the ideal plant's and the paper's.
+# results/tables/table1_vs_paper.md puts Table I beside the ideal plant's and the paper's,
+# table2_vs_paper.md and table3_vs_paper.md Tables II and III beside the paper's, and
+# paired_barn.md every ADP method against its DDP counterpart on Table I's and II's worlds.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ADP=${ADP:-.venv/bin/adp}
@@ -39,4 +41,9 @@ IDEAL=(results/eval/baselines_ideal.jsonl.gz)
 for f in results/eval/ideal/*.jsonl.gz; do [ -f "$f" ] && IDEAL+=("$f"); done
 .venv/bin/python benchmarks/barn_report.py --barn "${MAIN[@]}" --ideal "${IDEAL[@]}" \
     --out "$OUT/table1_vs_paper" >/dev/null
+# Tables II and III beside the paper's, and every ADP method paired with its DDP counterpart on
+# Table I's and Table II's worlds (benchmarks/paper_tables.py).
+ALL=("${MAIN[@]}")
+for f in "${ABLATION[@]}"; do [[ " ${ALL[*]} " == *" $f "* ]] || ALL+=("$f"); done
+.venv/bin/python benchmarks/paper_tables.py "${ALL[@]}" --out "$OUT" >/dev/null
 cat "$OUT/table1_barn.md"

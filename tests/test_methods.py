@@ -13,7 +13,7 @@ from adp.errors import EvaluationError
 from adp.evaluation.episode import make_env, policy_source, run_episode
 from adp.evaluation.method_names import ABLATION_NAMES, METHOD_NAMES
 from adp.evaluation.runner import eval_env_config
-from adp.methods import METHODS, get_method
+from adp.methods import METHODS, ddp_counterpart, get_method
 from adp.planning import schedules
 
 
@@ -27,6 +27,15 @@ def test_every_table_method_is_defined() -> None:
     # Table III's training-set rows are ADP (the standalone system, decremental) by name.
     assert get_method("ADP-25") == replace(get_method("ADP"), name="ADP-25")
     assert {m.schedule for m in METHODS.values()} == {"uniform", "ddp", "policy"}
+
+
+def test_each_adp_method_has_one_ddp_counterpart() -> None:
+    expected = {"DWA-ADP": "DWA-DDP", "MPPI-ADP": "MPPI-DDP", "Log-MPPI-ADP": "Log-MPPI-DDP"}
+    for name, m in METHODS.items():
+        if m.needs_policy:
+            assert ddp_counterpart(name) == expected.get(name, "DDP"), name
+    with pytest.raises(ValueError, match="MPPI-DDP has no learned schedule"):
+        ddp_counterpart("MPPI-DDP")
 
 
 def test_unknown_method_lists_the_names() -> None:

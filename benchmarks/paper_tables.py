@@ -1,0 +1,211 @@
+"""Issue 15's Tables II and III beside the paper's, and every ADP method against its DDP
+counterpart paired per world on the worlds of Tables I and II.
+
+Reads the runs on the barn plant of the given results files (``benchmarks/tables.sh`` passes
+the baselines and every evaluated policy) and the paper's Tables II and III as printed
+(``benchmarks/data/paper_table{2,3}.csv``, both at 1.5 m/s), and writes
+
+- ``results/tables/table2_vs_paper.{md,json}``: the 50 hardest test worlds at the paper's speed,
+  ours beside the paper's, each cell as ``adp export --table hard50`` computes it;
+- ``results/tables/table3_vs_paper.{md,json}``: the ablation, as ``adp export --table ablation``
+  (ADP's runs fill the ADP-Dec and ADP-75 rows when those have none of their own);
+- ``results/tables/paired_barn.{md,json}``: for each ADP method with runs, its per-world paired
+  difference from its DDP counterpart (``adp.methods.ddp_counterpart``) in score and success,
+  with percentile bootstrap intervals over worlds (``adp compare``'s computation), on the test
+  worlds (Table I) and on the hard50 worlds (Table II), at every speed both have.
+
+    .venv/bin/python benchmarks/paper_tables.py results/eval/baselines_barn.jsonl.gz results/eval/adp.jsonl.gz
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT = "barn"
+METRICS = (
+    ("success", "success %", 100.0, 2),
+    ("time_s", "time s", 1.0, 2),
+    ("score", "score", 1.0, 3),
+)
+"""(Metrics attribute, column name, scale to the paper's units, digits)."""
+PAPER_KEYS = {"success": "success_pct", "time_s": "avg_time_s", "score": "avg_score"}
+
+
+def load(paths: list[Path]) -> list[Any]:
+    """The runs of `paths` on the barn plant, duplicates dropped."""
+    from adp.evaluation.protocol import drop_duplicates
+    from adp.evaluation.results_file import read_records
+
+    every = [r for p in paths for r in read_records(p)]
+    return [r for r in drop_duplicates(every) if r.plant == PLANT]
+
+
+def beside_paper(
+    records: list[Any], kind: str, paper: dict[tuple[str, float], dict[str, float]]
+) -> list[dict[str, Any]]:
+    """Per row of the paper's table (`kind` hard50 or ablation): our cell at its speed, as the
+    table of that kind computes it (None where we have no runs), beside the paper's."""
+    from adp.evaluation.cli import hard50_ids
+    from adp.evaluation.tables import HARD50_SOURCE, build_table
+
+    speeds = sorted({s for _, s in paper})
+    ids = hard50_ids() if kind == "hard50" else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rows without runs are None below
+        table = build_table(
+            records,
+            kind=kind,
+            speeds=speeds,
+            methods=[m for m, _ in paper],
+            world_ids=ids,
+            world_ids_source=HARD50_SOURCE,
+        )
+    out = []
+    for (method, speed), p in paper.items():
+        cell = table.cells.get((method, speed))
+        ours = None
+        if cell is not None:
+            ours = {attr: scale * getattr(cell.metrics, attr) for attr, _, scale, _ in METRICS}
+            ours |= {"n_worlds": cell.n_worlds, "runs_per_world": list(cell.runs_per_world)}
+        out.append({"method": method, "max_speed": speed, "ours": ours, "paper": p})
+    return out
+
+
+def paired(records: list[Any]) -> list[dict[str, Any]]:
+    """Every ADP method with runs against its DDP counterpart, on all the records' worlds
+    (the test split) and on the hard50 worlds."""
+    from adp.evaluation.cli import hard50_ids
+    from adp.evaluation.paired import compare, to_jsonable
+    from adp.methods import METHODS, ddp_counterpart
+
+    hard = set(hard50_ids())
+    rows = {r.row for r in records}
+    out = []
+    for method in (m for m in METHODS if METHODS[m].needs_policy and m in rows):
+        counter = ddp_counterpart(method)
+        if counter not in rows:
+            continue
+        for worlds, recs in (
+            ("test", records),
+            ("hard50", [r for r in records if r.world_id in hard]),
+        ):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # speeds or worlds only one row has
+                doc = to_jsonable(compare(recs, method, counter))
+            for sp in doc["speeds"]:
+                metrics = {m["metric"]: m for m in sp["metrics"]}
+                out.append(
+                    {
+                        "method": method,
+                        "counterpart": counter,
+                        "worlds": worlds,
+                        "max_speed": sp["max_speed"],
+                        "n_worlds": sp["n_worlds"],
+                        "score": metrics["score"],
+                        "success_pct": metrics["success_pct"],
+                    }
+                )
+    return out
+
+
+def _fmt(v: float | None, digits: int) -> str:
+    return "–" if v is None else f"{v:.{digits}f}"
+
+
+def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
+    head = ["Method", "m/s"]
+    for _, name, _, _ in METRICS:
+        head += [f"{name} ours", "paper"]
+    lines = [title, "", "| " + " | ".join(head) + " |", "|:--" + "|--:" * (len(head) - 1) + "|"]
+    for r in rows:
+        cells = [r["method"], f"{r['max_speed']:.1f}"]
+        for attr, _, _, digits in METRICS:
+            ours = None if r["ours"] is None else r["ours"][attr]
+            cells += [_fmt(ours, digits), _fmt(r["paper"][PAPER_KEYS[attr]], digits)]
+        lines.append("| " + " | ".join(cells) + " |")
+    runs = sorted({n for r in rows if r["ours"] for n in r["ours"]["runs_per_world"]})
+    from adp.evaluation.protocol import trim_count
+
+    if not runs:
+        ours = "Ours: no runs yet."
+    elif len(runs) == 1:
+        t = trim_count(runs[0])
+        ours = f"Ours: {runs[0]} runs per world, the {t} best and {t} worst dropped."
+    else:
+        trims = ", ".join(f"{trim_count(n)} and {trim_count(n)} of {n}" for n in runs)
+        ours = f"Ours: {runs[0]}-{runs[-1]} runs per world, the best and worst dropped ({trims})."
+    lines += [
+        "",
+        f"{ours} The paper: 20 runs per world, 5 and 5 dropped. A failed run counts 50 s in "
+        "the time; – : no runs.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def paired_markdown(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "**Each ADP method against its DDP counterpart on the barn robot**, paired per world "
+        "(A − B; 95 % percentile bootstrap interval over worlds, as `adp compare`): the test "
+        "worlds of Table I and the 50 hardest of Table II",
+        "",
+        "| A − B | worlds | m/s | n | score Δ [95 % CI] | success Δ (points) [95 % CI] |",
+        "|:--|:--|--:|--:|--:|--:|",
+    ]
+    for r in rows:
+        cells = [f"{r['method']} − {r['counterpart']}", r["worlds"], f"{r['max_speed']:.1f}"]
+        cells.append(str(r["n_worlds"]))
+        for key, digits in (("score", 4), ("success_pct", 2)):
+            m = r[key]
+            lo, hi = m["ci"]
+            cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
+        lines.append("| " + " | ".join(cells) + " |")
+    if not rows:
+        lines.append("| no ADP method with runs beside its counterpart's | | | | | |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("results", type=Path, nargs="+", help="results files (baselines, policies)")
+    ap.add_argument("--paper2", type=Path, default=ROOT / "benchmarks/data/paper_table2.csv")
+    ap.add_argument("--paper3", type=Path, default=ROOT / "benchmarks/data/paper_table3.csv")
+    ap.add_argument("--out", type=Path, default=ROOT / "results/tables", help="output directory")
+    args = ap.parse_args(argv)
+    from barn_report import read_paper
+    from bench_io import write_result
+
+    from adp.fileio import atomic_write_text
+
+    records = load(args.results)
+    if not records:
+        raise SystemExit(f"{', '.join(map(str, args.results))}: no runs on the {PLANT} plant")
+    args.out.mkdir(parents=True, exist_ok=True)
+    outputs = (
+        ("table2_vs_paper", "hard50", args.paper2, "**Table II**: the 50 hardest test worlds"),
+        ("table3_vs_paper", "ablation", args.paper3, "**Table III**: the ablation, test worlds"),
+    )
+    for name, kind, path, title in outputs:
+        rows = beside_paper(records, kind, read_paper(path))
+        text = beside_markdown(f"{title} (ours on the barn robot; the paper as printed)", rows)
+        atomic_write_text(args.out / f"{name}.md", text + "\n")
+        write_result(
+            args.out / f"{name}.json", {"benchmark": "paper_tables", "table": kind, "rows": rows}
+        )
+        print(text)
+    pairs = paired(records)
+    text = paired_markdown(pairs)
+    atomic_write_text(args.out / "paired_barn.md", text + "\n")
+    write_result(args.out / "paired_barn.json", {"benchmark": "paper_tables", "paired": pairs})
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

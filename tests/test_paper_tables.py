@@ -1,0 +1,80 @@
+"""benchmarks/paper_tables.py: Tables II and III beside the paper's, each cell as `adp export`
+computes it, and every ADP method paired per world with its DDP counterpart on the test and
+the hard50 worlds."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from adp.evaluation.records import RunRecord
+from adp.worlds.splits import split_ids
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import paper_tables  # noqa: E402
+
+
+def _run(method: str, world: int, seed: int, success: bool, time_s: float = 12.0) -> str:
+    return RunRecord(
+        method=method,
+        world_dir="barn",
+        world_id=world,
+        max_speed=1.5,
+        seed=seed,
+        success=success,
+        collision=not success,
+        timeout=False,
+        time_s=time_s if success else 4.0,
+        optimal_time_s=6.0,
+        score=0.5 if success else 0.0,
+        planner_us_mean=300.0,
+        planner_us_max=900.0,
+        policy_path=None if method == "DDP" else "p.pt",
+        policy_version=None if method == "DDP" else 1,
+        software_version="test",
+        plant="barn",
+        compute_scale=1.0,
+        latency_ms_mean=0.5,
+    ).to_json()
+
+
+def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
+    hard = split_ids("hard50")[:4]
+    easy = [w for w in split_ids("test") if w not in set(split_ids("hard50"))][:4]
+    lines = []
+    for w in hard + easy:
+        for seed in range(4):
+            # DDP fails every run of the first hard world; ADP and ADP-Unc never fail.
+            lines.append(_run("DDP", w, seed, w != hard[0]))
+            lines.append(_run("ADP", w, seed, True, 10.0))
+            lines.append(_run("ADP-Unc", w, seed, True, 11.0))
+    results = tmp_path / "runs.jsonl"
+    results.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "tables"
+    assert paper_tables.main([str(results), "--out", str(out)]) == 0
+
+    t2 = {r["method"]: r for r in json.loads((out / "table2_vs_paper.json").read_text())["rows"]}
+    assert t2["DDP"]["ours"]["success"] == 75.0  # 1 of the 4 hard worlds in the table fails
+    assert t2["DDP"]["ours"]["n_worlds"] == 4  # the hard50 worlds only
+    assert t2["ADP"]["paper"]["avg_score"] == 0.470
+    assert t2["MPPI-ADP"]["ours"] is None
+    t3 = {r["method"]: r for r in json.loads((out / "table3_vs_paper.json").read_text())["rows"]}
+    assert t3["ADP-Dec"]["ours"]["time_s"] == 10.0  # ADP's runs, under the ablation name
+    assert t3["ADP-Unc"]["ours"]["time_s"] == 11.0
+    assert t3["ADP-Inc"]["ours"] is None
+    md = (out / "table3_vs_paper.md").read_text()
+    assert "| ADP-Unc | 1.5 | 100.00 | 99.20 | 11.00 | 10.55 | 0.500 | 0.491 |" in md
+
+    pairs = json.loads((out / "paired_barn.json").read_text())["paired"]
+    got = {(p["method"], p["counterpart"], p["worlds"]): p for p in pairs}
+    assert set(got) == {
+        ("ADP", "DDP", "test"),
+        ("ADP", "DDP", "hard50"),
+        ("ADP-Unc", "DDP", "test"),
+        ("ADP-Unc", "DDP", "hard50"),
+    }
+    assert got[("ADP", "DDP", "test")]["n_worlds"] == 8
+    assert got[("ADP", "DDP", "test")]["success_pct"]["mean_diff"] == 100.0 / 8
+    assert got[("ADP", "DDP", "hard50")]["success_pct"]["mean_diff"] == 100.0 / 4
+    assert "| ADP − DDP | hard50 | 1.5 | 4 | +0.1250" in (out / "paired_barn.md").read_text()
