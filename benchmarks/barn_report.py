@@ -1,5 +1,6 @@
 """Issue 14's report on the barn baselines: Table I speed by speed beside the paper's and the
-ideal plant's, the planning latency per method, and whether uniform dt and DDP differ.
+ideal plant's, the planning latency per method, whether uniform dt and DDP differ, and each
+score beside half its success rate (the most it can be), the paper's and ours.
 
 Reads the committed baseline runs of both robots (``benchmarks/baselines.sh``; with more
 ``--barn`` / ``--ideal`` files, the trained policies' runs too, as ``benchmarks/tables.sh``
@@ -114,8 +115,8 @@ def uniform_vs_ddp(records: list[Any], speeds: list[float]) -> list[dict[str, An
 
 def scaled_ot(records: list[Any]) -> list[Any]:
     """The runs rescored with OT taken at the run's own maximum speed, L / max_speed, instead
-    of REFERENCE's L / 2 m/s (`geometry.OT_SPEED`): the convention the paper's scores point to
-    (see `score_convention`)."""
+    of REFERENCE's L / 2 m/s (`geometry.OT_SPEED`): one convention that would explain part of
+    the gap between the paper's scores and ours at the lower speeds (see `score_convention`)."""
     from dataclasses import replace
 
     from adp.evaluation.score import run_score
@@ -244,44 +245,64 @@ def markdown(
     return "\n".join(lines)
 
 
+ROUNDING = 0.0005
+"""How far a printed score (3 decimals) can sit above half a printed success rate by rounding."""
+
+
 def convention_markdown(rows: list[dict[str, Any]]) -> list[str]:
     """The score-convention section of the report (see `score_convention`)."""
     from adp.worlds.geometry import OT_SPEED
 
-    gap = max(abs(r["paper_score"] - r["paper_half_success"]) for r in rows)
+    over = [r for r in rows if r["paper_score"] - r["paper_half_success"] > ROUNDING]
+    within = [r for r in rows if r not in over]
+    gap = max(r["paper_half_success"] - r["paper_score"] for r in within)
+    share = min(r["paper_score"] / r["paper_half_success"] for r in within)
     slow = min(r["max_speed"] for r in rows)
     ours = [r for r in rows if "barn_score" in r]
-    lo, hi = ours[0]["path_m"] if ours else (math.nan, math.nan)
-
-    def below(rs: list[dict[str, Any]], key: str) -> float:
-        return max((r["barn_half_success"] - r[key] for r in rs), default=math.nan)
-
-    top = [r for r in ours if r["max_speed"] == OT_SPEED]
-    lines = [
+    text = (
         "**The paper's scores against its success rates.** A run scores at most 0.5, exactly "
         "0.5 when its time is within twice the optimal time, so a method's score is at most "
-        "half its success rate. Every score of the paper's Table I is within "
-        f"{gap:.3f} of that bound, at every speed: nearly every successful run of the paper "
-        f"scored the maximum. Ours fall up to {below(ours, 'barn_score'):.3f} below it. With "
-        f"REFERENCE's OT = L / {OT_SPEED:g} m/s (L {lo:.1f}-{hi:.1f} m on these worlds) a run "
-        f"at {slow:.1f} m/s reaches the bound only if it keeps close to its top speed over "
-        "the whole path, and the paper does not say how it took OT at its lower speeds. The "
-        "last column rescores our runs with OT at the run's own top speed (L / max_speed, "
-        f"REFERENCE's own at {OT_SPEED:g} m/s) to show how much of the gap that convention "
-        f"would explain. At {OT_SPEED:g} m/s, where the two agree, ours stay up to "
-        f"{below(top, 'barn_score_ot_at_speed'):.3f} below the bound, so there the gap lies in "
-        "the times themselves. Our tables keep REFERENCE's OT.",
+        f"half its success rate. {len(within)} of the {len(rows)} scores of the paper's Table "
+        f"I are at most {gap:.3f} below that bound, at every speed: on average its successful "
+        f"runs scored at least {100 * share:.0f} % of the maximum."
+    )
+    for r in over:
+        text += (
+            f" {r['method']} at {r['max_speed']:.1f} m/s scores {r['paper_score']:.3f}, "
+            f"{r['paper_score'] - r['paper_half_success']:.3f} above half its success rate, "
+            "which no average of the same runs can be (a misprint, or another averaging)."
+        )
+    if ours:
+        lo, hi = ours[0]["path_m"]
+        below = max(r["barn_half_success"] - r["barn_score"] for r in ours)
+        top = [r for r in ours if r["max_speed"] == OT_SPEED]
+        text += (
+            f" Ours fall up to {below:.3f} below the bound. With REFERENCE's OT = L / "
+            f"{OT_SPEED:g} m/s (L {lo:.1f}-{hi:.1f} m on these worlds) a run at {slow:.1f} m/s "
+            "reaches it only if it keeps close to its top speed over the whole path; the paper "
+            "gives the score's formula but not how it took OT. The last column rescores our "
+            "runs with OT at the run's own top speed (L / max_speed, REFERENCE's own at "
+            f"{OT_SPEED:g} m/s) to show how much of the gap that convention would explain."
+        )
+        if top:
+            top_below = max(r["barn_half_success"] - r["barn_score_ot_at_speed"] for r in top)
+            text += (
+                f" At {OT_SPEED:g} m/s, where the two agree, ours stay up to {top_below:.3f} "
+                "below the bound, so there the gap lies in the times themselves."
+            )
+        text += " Our tables keep REFERENCE's OT."
+    lines = [
+        text,
         "",
         "| Method | m/s | paper score | paper ½·success | ours score | ours ½·success "
         "| ours, OT at the run's speed |",
         "|:--|--:|--:|--:|--:|--:|--:|",
     ]
-    for r in ours:
-        lines.append(
-            f"| {r['method']} | {r['max_speed']:.1f} | {r['paper_score']:.3f} "
-            f"| {r['paper_half_success']:.3f} | {r['barn_score']:.3f} "
-            f"| {r['barn_half_success']:.3f} | {r['barn_score_ot_at_speed']:.3f} |"
-        )
+    for r in rows:
+        cells = [r["method"], f"{r['max_speed']:.1f}"]
+        keys = ("paper_score", "paper_half_success", "barn_score", "barn_half_success")
+        cells += [_fmt(r.get(k), 3) for k in keys + ("barn_score_ot_at_speed",)]
+        lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
     return lines
 

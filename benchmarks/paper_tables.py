@@ -51,23 +51,30 @@ def beside_paper(
     """Per row of the paper's table (`kind` hard50 or ablation): our cell at its speed, as the
     table of that kind computes it (None where we have no runs), beside the paper's."""
     from adp.evaluation.cli import hard50_ids
+    from adp.evaluation.records import ResultsError
     from adp.evaluation.tables import HARD50_SOURCE, build_table
 
     speeds = sorted({s for _, s in paper})
     ids = hard50_ids() if kind == "hard50" else None
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # rows without runs are None below
-        table = build_table(
-            records,
-            kind=kind,
-            speeds=speeds,
-            methods=[m for m, _ in paper],
-            world_ids=ids,
-            world_ids_source=HARD50_SOURCE,
-        )
+        # rows without runs are None below; every other warning is the table's to give
+        warnings.filterwarnings("ignore", message=".* has no runs in this table")
+        try:
+            table = build_table(
+                records,
+                kind=kind,
+                speeds=speeds,
+                methods=[m for m, _ in paper],
+                world_ids=ids,
+                world_ids_source=HARD50_SOURCE,
+            )
+        except ResultsError as exc:
+            if "none of the selected methods has runs" not in str(exc):
+                raise
+            table = None  # e.g. Table III before any variant is evaluated
     out = []
     for (method, speed), p in paper.items():
-        cell = table.cells.get((method, speed))
+        cell = None if table is None else table.cell(method, speed)
         ours = None
         if cell is not None:
             ours = {attr: scale * getattr(cell.metrics, attr) for attr, _, scale, _ in METRICS}
@@ -82,8 +89,10 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
     from adp.evaluation.cli import hard50_ids
     from adp.evaluation.paired import compare, to_jsonable
     from adp.methods import METHODS, ddp_counterpart
+    from adp.worlds.splits import split_ids
 
-    hard = set(hard50_ids())
+    test, hard = set(split_ids("test")), set(hard50_ids())
+    records = [r for r in records if r.world_id in test]
     rows = {r.row for r in records}
     out = []
     for method in (m for m in METHODS if METHODS[m].needs_policy and m in rows):
@@ -94,9 +103,7 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
             ("test", records),
             ("hard50", [r for r in records if r.world_id in hard]),
         ):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # speeds or worlds only one row has
-                doc = to_jsonable(compare(recs, method, counter))
+            doc = to_jsonable(compare(recs, method, counter))
             for sp in doc["speeds"]:
                 metrics = {m["metric"]: m for m in sp["metrics"]}
                 out.append(
@@ -151,8 +158,9 @@ def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
 def paired_markdown(rows: list[dict[str, Any]]) -> str:
     lines = [
         "**Each ADP method against its DDP counterpart on the barn robot**, paired per world "
-        "(A − B; 95 % percentile bootstrap interval over worlds, as `adp compare`): the test "
-        "worlds of Table I and the 50 hardest of Table II",
+        "(A − B of the per-world means of all runs, untrimmed; 95 % percentile bootstrap "
+        "interval over worlds, as `adp compare`): the test worlds of Table I and the 50 "
+        "hardest of Table II",
         "",
         "| A − B | worlds | m/s | n | score Δ [95 % CI] | success Δ (points) [95 % CI] |",
         "|:--|:--|--:|--:|--:|--:|",

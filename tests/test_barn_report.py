@@ -103,6 +103,7 @@ def test_score_convention_rescores_with_ot_at_the_run_speed(tmp_path: Path) -> N
     paper.write_text(
         "# test\nmethod,max_speed,success_pct,avg_time_s,avg_score,collision_pct,timeout_pct\n"
         "DDP,1.0,95.40,14.30,0.473,1.0,3.6\nDDP,2.0,93.00,11.30,0.465,5.0,2.0\n"
+        "DDP,1.5,57.82,21.74,0.298,42.1,0.1\n"  # above half its success rate
     )
     out = tmp_path / "report"
     args = ["--barn", str(barn), "--ideal", str(ideal), "--paper", str(paper), "--out", str(out)]
@@ -116,6 +117,8 @@ def test_score_convention_rescores_with_ot_at_the_run_speed(tmp_path: Path) -> N
     assert abs(rows[2.0]["barn_score_ot_at_speed"] - 1 / 3) < 1e-12  # at 2 m/s: REFERENCE's OT
     assert rows[1.0]["path_m"] == [10.0, 10.0]
     md = out.with_suffix(".md").read_text()
-    assert "within 0.004 of that bound" in md  # |0.473 - 0.477|
+    assert "2 of the 3 scores of the paper's Table I are at most 0.004 below that bound" in md
+    assert "DDP at 1.5 m/s scores 0.298, 0.009 above half its success rate" in md
+    assert "| DDP | 1.5 | 0.298 | 0.289 | – | – | – |" in md  # every paper row is listed
     assert "| DDP | 1.0 | 0.473 | 0.477 | 0.333 | 0.500 | 0.500 |" in md
     assert "ours stay up to 0.167 below the bound" in md  # 0.5 - 1/3 at 2 m/s

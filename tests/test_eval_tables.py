@@ -199,6 +199,14 @@ def test_requested_method_without_runs_is_a_dash_row_and_a_warning() -> None:
     assert "| MPPI | – | – | – | – | – |" in render(table, "md")
 
 
+def test_a_table_without_any_cell_is_all_dashes() -> None:
+    # Runs of the table's methods, none at its speed: still a table, its note says so.
+    with pytest.warns(ResultsWarning, match="no runs at 2.0 m/s"):
+        table = build_table(_runs("ADP", 3), speeds=[2.0])
+    assert table.notes[0] == "No method of the table has runs."
+    assert "| ADP | – | – | – | – | – |" in render(table, "md")
+
+
 def test_requested_speed_without_runs_warns() -> None:
     with pytest.warns(ResultsWarning, match="no runs at 2.0 m/s"):
         table = build_table(_runs("ADP", 3), speeds=[1.5, 2.0])

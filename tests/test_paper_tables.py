@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 from adp.evaluation.records import RunRecord
 from adp.worlds.splits import split_ids
 
@@ -39,6 +41,7 @@ def _run(method: str, world: int, seed: int, success: bool, time_s: float = 12.0
     ).to_json()
 
 
+@pytest.mark.filterwarnings("ignore:46 of the 50 worlds of the hard50 split have no runs")
 def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     hard = split_ids("hard50")[:4]
     easy = [w for w in split_ids("test") if w not in set(split_ids("hard50"))][:4]
@@ -78,3 +81,15 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     assert got[("ADP", "DDP", "test")]["success_pct"]["mean_diff"] == 100.0 / 8
     assert got[("ADP", "DDP", "hard50")]["success_pct"]["mean_diff"] == 100.0 / 4
     assert "| ADP − DDP | hard50 | 1.5 | 4 | +0.1250" in (out / "paired_barn.md").read_text()
+
+
+@pytest.mark.filterwarnings("ignore::adp.evaluation.records.ResultsWarning")
+def test_no_ablation_runs_yet_gives_an_empty_table_iii(tmp_path: Path) -> None:
+    results = tmp_path / "runs.jsonl"
+    results.write_text("".join(_run("DDP", w, 0, True) + "\n" for w in split_ids("hard50")[:2]))
+    out = tmp_path / "tables"
+    assert paper_tables.main([str(results), "--out", str(out)]) == 0
+    rows = json.loads((out / "table3_vs_paper.json").read_text())["rows"]
+    assert len(rows) == 7 and all(r["ours"] is None for r in rows)
+    assert "Ours: no runs yet." in (out / "table3_vs_paper.md").read_text()
+    assert json.loads((out / "paired_barn.json").read_text())["paired"] == []

@@ -421,6 +421,8 @@ def _check_worlds(shown: list[CellSummary]) -> str:
 def _runs_note(shown: list[CellSummary]) -> str:
     """The note on runs per world; warns when worlds have different numbers of runs."""
     counts = sorted({w.n_runs for c in shown for w in c.worlds})
+    if not counts:
+        return "No method of the table has runs."
     if len(counts) == 1:
         n = counts[0]
         k = trim_count(n)
