@@ -102,10 +102,52 @@ def test_every_shipped_config_trains_on_training_worlds_only() -> None:
 def test_adp_25_trains_on_25_distinct_training_worlds() -> None:
     from adp.worlds.splits import split_ids
 
-    text = (REPO / "benchmarks" / "train.sh").read_text()
+    text = (REPO / "benchmarks" / "adp_methods.sh").read_text()
     (line,) = [x for x in text.splitlines() if x.startswith("WORLDS_25=")]
     ids = [int(i) for i in line.split("[", 1)[1].split("]", 1)[0].split(",")]
     assert len(set(ids)) == 25 and set(ids) <= set(split_ids("train"))
+
+
+def _adp_method(name: str) -> subprocess.CompletedProcess[str]:
+    script = f'source benchmarks/adp_methods.sh; adp_method "{name}" || exit $?; ' + (
+        'echo "$METHOD"; echo "$COUNTER"; printf "%s\\n" "${OVERRIDES[@]}"'
+    )
+    return subprocess.run(
+        ["bash", "-c", script], cwd=REPO, capture_output=True, text=True, check=False
+    )
+
+
+def test_every_adp_method_has_its_ddp_counterpart_and_overrides() -> None:
+    """benchmarks/adp_methods.sh, which train.sh and pipeline.sh share: each run name is a
+    policy method, compared with the hand-made schedule on the same planner and system, and
+    trained with the action mode that method is evaluated in."""
+    from adp.config import load_config
+    from adp.methods import ddp_counterpart, get_method
+
+    text = (REPO / "benchmarks" / "adp_methods.sh").read_text()
+    (names,) = [x for x in text.splitlines() if x.startswith("ADP_METHOD_NAMES=")]
+    names_list = names.split("=", 1)[1].strip('"').split()
+    assert len(names_list) == 7
+    base = load_config(REPO / "configs" / "adp.yaml").env
+    for name in names_list:
+        done = _adp_method(name)
+        assert done.returncode == 0, done.stderr
+        method_name, counter_name, *overrides = done.stdout.splitlines()
+        method, counter = get_method(method_name), get_method(counter_name)
+        assert method.needs_policy and counter.schedule == "ddp", name
+        assert counter_name == ddp_counterpart(method_name), name
+        assert overrides[0] == f"run.name={name}"
+        env = dict(o.split("=", 1) for o in overrides if o.startswith("env."))
+        assert env.get("env.planner", base.planner) == method.planner, name
+        assert env.get("env.action_mode", base.action_mode) == method.action_mode, name
+    # benchmarks/tables.sh reads the evaluation of every one of them
+    tables = (REPO / "benchmarks" / "tables.sh").read_text().splitlines()
+    listed = [
+        x.split(" in ", 1)[1].split(";")[0].split() for x in tables if x.startswith("for name in")
+    ]
+    assert {n for names in listed for n in names} == set(names_list)
+    bad = _adp_method("adp-99")
+    assert bad.returncode == 2 and "unknown NAME adp-99" in bad.stderr
 
 
 def test_debug_config_trains_on_the_least_challenging_training_worlds() -> None:
