@@ -1,9 +1,10 @@
 """Training throughput of ``adp local``: polling against waking on new files (``transport.notify``).
 
-Runs ``adp local --config configs/barn.yaml --actors N learner.device=cpu learner.threads=1
-env.planner=mppi transport.notify=...`` for a fixed wall budget each, into a scratch run
+Runs ``adp local --config configs/barn.yaml --actors N learner.device=cpu env.planner=mppi
+transport.notify=... learner.publish_slack=... learner.threads=...`` (``--config`` another
+training config, e.g. configs/adp.yaml) for a fixed wall budget each, into a scratch run
 directory, for these configurations side by side (interleaved when repeated, so that a drift of
-the machine's load touches all of them alike):
+the machine's load touches all of them alike), each with a one-thread learner unless said:
 
     poll            1 actor, transport.notify=false, learner.publish_slack=0: the code of
                     before (the learner scans every learner.ingest_interval, the actor polls
@@ -13,6 +14,8 @@ the machine's load touches all of them alike):
     notify-slack    1 actor, waking, publish_slack=128 (the actor's next episodes may
                     overlap the learner's last updates)
     notify-slack-2  the same with 2 actors
+    notify-slack-t2 1 actor, waking, publish_slack 128, the learner on two threads (torch's
+                    intra-op threads), sharing the actor's core
 
 From the learner's metrics file (``metrics/learner.jsonl``) it takes the steady part of each run:
 from the first checkpoint with updates in it (the warm-up, when the learner collects
@@ -53,12 +56,14 @@ from bench_io import write_result
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "barn.yaml"
-OVERRIDES = ["learner.device=cpu", "learner.threads=1", "env.planner=mppi"]
-CONFIGS: dict[str, tuple[int, bool, int]] = {  # name -> (actors, transport.notify, slack)
-    "poll": (1, False, 0),  # the code before: polling, a version only when fully caught up
-    "notify": (1, True, 0),
-    "notify-slack": (1, True, 128),  # waking and learner.publish_slack 128
-    "notify-slack-2": (2, True, 128),
+OVERRIDES = ["learner.device=cpu", "env.planner=mppi"]
+CONFIGS: dict[str, tuple[int, bool, int, int]] = {
+    # name -> (actors, transport.notify, learner.publish_slack, learner.threads)
+    "poll": (1, False, 0, 1),  # the code before: polling, a version only when fully caught up
+    "notify": (1, True, 0, 1),
+    "notify-slack": (1, True, 128, 1),  # waking and learner.publish_slack 128
+    "notify-slack-2": (2, True, 128, 1),
+    "notify-slack-t2": (1, True, 128, 2),  # the learner on two threads beside the actor
 }
 STOP_GRACE_S = 90.0
 
@@ -186,15 +191,17 @@ def analyse(
     return res
 
 
-def one_run(scratch: Path, name: str, index: int, seconds: float) -> dict[str, Any]:
-    actors, notify, slack = CONFIGS[name]
+def one_run(
+    scratch: Path, name: str, index: int, seconds: float, config: Path = CONFIG
+) -> dict[str, Any]:
+    actors, notify, slack, threads = CONFIGS[name]
     run_dir = scratch / f"{name}-{index}"
     log = scratch / f"{name}-{index}.log"
     cmd = [
-        sys.executable, "-m", "adp.cli", "local", "--config", str(CONFIG),
+        sys.executable, "-m", "adp.cli", "local", "--config", str(config),
         "--actors", str(actors), "--budget", f"{seconds:.0f}s", "--run-dir", str(run_dir),
         *OVERRIDES, f"transport.notify={'true' if notify else 'false'}",
-        f"learner.publish_slack={slack}",
+        f"learner.publish_slack={slack}", f"learner.threads={threads}",
     ]  # fmt: skip
     load_start = os.getloadavg()
     loads = []
@@ -254,6 +261,7 @@ def main() -> int:
     ap.add_argument("--configs", default=",".join(CONFIGS), help="comma-separated, of: "
                     + ", ".join(CONFIGS))  # fmt: skip
     ap.add_argument("--json", type=Path, default=REPO / "results/bench/local_throughput.json")
+    ap.add_argument("--config", type=Path, default=CONFIG, help="the training config (barn.yaml)")
     args = ap.parse_args()
     names = [n.strip() for n in args.configs.split(",") if n.strip()]
     unknown = [n for n in names if n not in CONFIGS]
@@ -264,7 +272,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="adp-throughput-") as scratch:
         for i in range(args.repeats):
             for name in names:
-                r = one_run(Path(scratch), name, i, args.seconds)
+                r = one_run(Path(scratch), name, i, args.seconds, args.config)
                 runs.append(r)
                 print(
                     f"{name} run {i}: {_fmt(r.get('transitions_per_s'))} transitions/s, "
@@ -302,10 +310,16 @@ def main() -> int:
           "a version published -> its first episode starts")  # fmt: skip
     out = {
         "benchmark": "local_throughput",
-        "command": f"adp local --config {CONFIG.relative_to(REPO)} --actors N --budget "
-        f"{args.seconds:.0f}s " + " ".join(OVERRIDES) + " transport.notify=...",
+        "command": f"adp local --config {args.config.resolve().relative_to(REPO)} --actors N "
+        f"--budget {args.seconds:.0f}s " + " ".join(OVERRIDES) + " transport.notify=... "
+        "learner.publish_slack=... learner.threads=...",
         "configs": {
-            n: {"actors": CONFIGS[n][0], "notify": CONFIGS[n][1], "publish_slack": CONFIGS[n][2]}
+            n: {
+                "actors": CONFIGS[n][0],
+                "notify": CONFIGS[n][1],
+                "publish_slack": CONFIGS[n][2],
+                "learner_threads": CONFIGS[n][3],
+            }
             for n in names
         },
         "seconds": args.seconds,
