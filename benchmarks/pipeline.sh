@@ -10,7 +10,8 @@
 # 3. benchmarks/policies.sh NAME METHOD COUNTER RUNS 2: the 225 test worlds at 1.0, 1.5 and
 #    2.0 m/s against its DDP counterpart (resumes: runs already in results/eval/NAME.jsonl are
 #    kept), then the adaptation (traced again in full);
-# 4. benchmarks/tables.sh: Tables I-III and their comparisons with the paper.
+# 4. benchmarks/tables.sh: Tables I-III and their comparisons with the paper, and the README's
+#    included copies of them (scripts/readme_tables.py).
 # Each step is one of those scripts as it is, so the pipeline does nothing they do not.
 set -euo pipefail
 
@@ -33,6 +34,7 @@ main() {
     bash benchmarks/policies.sh "$name" "$METHOD" "$COUNTER" "$runs" 2
     log "tables"
     bash benchmarks/tables.sh >/dev/null
+    .venv/bin/python scripts/readme_tables.py
     log "done"
 }
 
