@@ -120,11 +120,9 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
     return out
 
 
-def _fmt(v: float | None, digits: int) -> str:
-    return "–" if v is None else f"{v:.{digits}f}"
-
-
 def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
+    from barn_report import _fmt
+
     head = ["Method", "m/s"]
     for _, name, _, _ in METRICS:
         head += [f"{name} ours", "paper"]
