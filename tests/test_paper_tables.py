@@ -9,8 +9,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from eval_support import make_record, outcome
 
-from adp.evaluation.records import RunRecord
 from adp.worlds.splits import split_ids
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
@@ -18,25 +18,16 @@ import paper_tables  # noqa: E402
 
 
 def _run(method: str, world: int, seed: int, success: bool, time_s: float = 12.0) -> str:
-    return RunRecord(
+    return make_record(
         method=method,
-        world_dir="barn",
         world_id=world,
-        max_speed=1.5,
         seed=seed,
-        success=success,
-        collision=not success,
-        timeout=False,
+        **outcome("success" if success else "collision"),
         time_s=time_s if success else 4.0,
         optimal_time_s=6.0,
-        score=0.5 if success else 0.0,
-        planner_us_mean=300.0,
-        planner_us_max=900.0,
         policy_path=None if method == "DDP" else "p.pt",
         policy_version=None if method == "DDP" else 1,
-        software_version="test",
         plant="barn",
-        compute_scale=1.0,
         latency_ms_mean=0.5,
     ).to_json()
 
