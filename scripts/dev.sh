@@ -80,10 +80,8 @@ setup_python() {
 # adp/data/splits.json; the training worlds are at 141-146).  tests/test_quickstart.py checks
 # that they are in the test split.
 QUICKSTART_TEST_IDS=115,158,198,237,254,281
-# The committed MPPI-ADP: the one trained on the barn robot when it exists, else the one
-# trained on the ideal plant (results/policies/ideal/, issue 13).
+# The committed MPPI-ADP, trained on the barn robot (issue 15).
 COMMITTED_POLICY=results/policies/mppi-adp.pt
-[ -f "$COMMITTED_POLICY" ] || COMMITTED_POLICY=results/policies/ideal/mppi-adp.pt
 
 cmd_main() {
     # The local two-core training on four training worlds (configs/debug.yaml: MPPI-ADP, one
