@@ -201,8 +201,12 @@ def test_requested_method_without_runs_is_a_dash_row_and_a_warning() -> None:
 
 def test_a_table_without_any_cell_is_all_dashes() -> None:
     # Runs of the table's methods, none at its speed: still a table, its note says so.
-    with pytest.warns(ResultsWarning, match="no runs at 2.0 m/s"):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         table = build_table(_runs("ADP", 3), speeds=[2.0])
+    said = [str(w.message) for w in caught if issubclass(w.category, ResultsWarning)]
+    assert any("no runs at 2.0 m/s" in m for m in said)
+    assert "method ADP has no runs in this table" in said
     assert table.notes[0] == "No method of the table has runs."
     assert "| ADP | – | – | – | – | – |" in render(table, "md")
 
