@@ -51,12 +51,16 @@ def ours(
 ) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
     """Per (method, speed) the protocol's cells, in the paper's units; and the records (the
     runs of `paths` on `plant`)."""
+    return _cells(load(paths, plant))
+
+
+def load(paths: list[Path], plant: str) -> list[Any]:
+    """The runs of `paths` on `plant`, duplicates dropped (as ``adp export`` does)."""
     from adp.evaluation.protocol import drop_duplicates
     from adp.evaluation.results_file import read_records
 
     every = [r for path in paths for r in read_records(path)]
-    records = [r for r in drop_duplicates(every) if r.plant == plant]
-    return _cells(records)
+    return [r for r in drop_duplicates(every) if r.plant == plant]
 
 
 def _cells(records: list[Any]) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:
@@ -142,7 +146,8 @@ def score_convention(
     from adp.worlds.geometry import OT_SPEED
 
     rescored, _ = _cells(scaled_ot(barn_records))
-    lengths = {(r.world_dir, r.world_id): r.optimal_time_s * OT_SPEED for r in barn_records}
+    lengths = [r.optimal_time_s * OT_SPEED for r in barn_records]
+    path_m = [min(lengths), max(lengths)] if lengths else None
     out: list[dict[str, Any]] = []
     for (m, s), p in sorted(paper.items()):
         row: dict[str, Any] = {
@@ -156,7 +161,7 @@ def score_convention(
             row["barn_score"] = barn[(m, s)]["avg_score"]
             row["barn_half_success"] = 0.005 * barn[(m, s)]["success_pct"]
             row["barn_score_ot_at_speed"] = rescored[(m, s)]["avg_score"]
-            row["path_m"] = [min(lengths.values()), max(lengths.values())]
+            row["path_m"] = path_m
         out.append(row)
     return out
 

@@ -36,15 +36,6 @@ METRICS = (
 PAPER_KEYS = {"success": "success_pct", "time_s": "avg_time_s", "score": "avg_score"}
 
 
-def load(paths: list[Path]) -> list[Any]:
-    """The runs of `paths` on the barn plant, duplicates dropped."""
-    from adp.evaluation.protocol import drop_duplicates
-    from adp.evaluation.results_file import read_records
-
-    every = [r for p in paths for r in read_records(p)]
-    return [r for r in drop_duplicates(every) if r.plant == PLANT]
-
-
 def beside_paper(
     records: list[Any], kind: str, paper: dict[tuple[str, float], dict[str, float]]
 ) -> list[dict[str, Any]]:
@@ -184,12 +175,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--paper3", type=Path, default=ROOT / "benchmarks/data/paper_table3.csv")
     ap.add_argument("--out", type=Path, default=ROOT / "results/tables", help="output directory")
     args = ap.parse_args(argv)
-    from barn_report import read_paper
+    from barn_report import load, read_paper
     from bench_io import write_result
 
     from adp.fileio import atomic_write_text
 
-    records = load(args.results)
+    records = load(args.results, PLANT)
     if not records:
         raise SystemExit(f"{', '.join(map(str, args.results))}: no runs on the {PLANT} plant")
     args.out.mkdir(parents=True, exist_ok=True)

@@ -56,9 +56,9 @@ def main(argv: list[str] | None = None) -> int:
             print("run: python scripts/readme_tables.py", file=sys.stderr)
         return 1 if stale else 0
     if new != text:
-        tmp = args.readme.with_name(args.readme.name + ".tmp")
-        tmp.write_text(new)
-        tmp.replace(args.readme)
+        from adp.fileio import atomic_write_text
+
+        atomic_write_text(args.readme, new)
     print(f"{len(stale)} block(s) updated: {', '.join(stale) or '-'}")
     return 0
 
