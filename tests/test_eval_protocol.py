@@ -14,7 +14,7 @@ from adp.evaluation.protocol import (
     summarize_world,
     trim_count,
 )
-from adp.evaluation.records import ResultsWarning, RunRecord
+from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
 
 OT = 5.0
 
@@ -115,3 +115,28 @@ def test_mixed_policies_warned() -> None:
     runs = [_success(0, 12.0, policy_version=1), _success(1, 12.0, policy_version=2)]
     with pytest.warns(ResultsWarning, match="mixes runs of 2 policies"):
         summarize(runs)
+
+
+def test_tables_and_comparisons_refuse_a_row_of_two_policies() -> None:
+    from adp.evaluation.paired import compare
+    from adp.evaluation.tables import build_table
+
+    one = [_success(s, 12.0, world_id=w, policy_version=1) for w in (0, 1) for s in (0, 1)]
+    other = [_success(s, 12.0, world_id=w, policy_version=2) for w in (0, 1) for s in (2, 3)]
+    base = [_success(s, 14.0, world_id=w, method="DDP") for w in (0, 1) for s in (0, 1)]
+    build_table(one + base, kind="main")  # one policy per row: fine
+    for call in (
+        lambda: build_table(one + other + base, kind="main"),
+        lambda: compare(one + other + base, "ADP", "DDP"),
+    ):
+        with pytest.raises(ResultsError) as err:
+            call()
+        msg = str(err.value)
+        assert "row 'ADP' mixes runs of 2 policies" in msg
+        assert "version 1: 4 runs" in msg and "version 2: 4 runs" in msg
+        assert "--label" in msg
+    # the new version under its own label is a row of its own
+    relabelled = [
+        _success(r.seed, 12.0, world_id=r.world_id, policy_version=2, label="ADP v2") for r in other
+    ]
+    build_table(one + relabelled + base, kind="main")

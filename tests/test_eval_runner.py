@@ -157,3 +157,47 @@ def test_eval_takes_the_policy_interface_from_its_run_or_from_config(
     assert plans[-1].actions is None and plans[-1].env is None
     assert main([*base, "--policy", "ddp", "--config", str(tmp_path / "missing.yaml")]) == 2
     assert "missing.yaml" in capsys.readouterr().err
+
+
+def test_eval_refuses_to_add_a_new_version_of_a_policy_to_its_old_runs(
+    generated_worlds, tmp_path, capsys
+) -> None:
+    # A policy retrained and published over the old one (the same file, as
+    # benchmarks/publish_policy.py copies it to results/policies/NAME.pt) is another model:
+    # its runs beside the old version's would be averaged together in every table.
+    import shutil
+
+    from adp.checkpoints import publish_policy
+    from adp.config import config_hash, parse_config
+    from adp.policy import ActorSpec, build_actor
+    from adp.rundir import RunDir
+
+    cfg = parse_config("run:\n  name: t\n")
+    rd = RunDir.create(tmp_path / "run", cfg)
+    actor = build_actor(ActorSpec(obs_dim=732, action_dim=4), seed=0)
+
+    def publish(version: int) -> None:
+        publish_policy(
+            rd.checkpoints_dir, actor, version=version, updates=0, transitions_seen=0,
+            config_hash=config_hash(cfg),
+        )  # fmt: skip
+        shutil.copyfile(rd.checkpoints_dir / f"policy-{version:06d}.pt", policy)
+
+    policy = tmp_path / "policy.pt"
+    out = tmp_path / "r.jsonl"
+    args = ["eval", "--method", "DWA-ADP", "--worlds", str(generated_worlds), "--ids", "0",
+            "--max-speed", "2.0", "--runs", "1", "--policy", str(policy), "--out", str(out)]  # fmt: skip
+    publish(1)
+    assert main(args) == 0
+    before = out.read_bytes()
+    assert [r.policy_version for r in read_records(out)] == [1]
+    publish(2)
+    capsys.readouterr()
+    assert main(args) != 0
+    err = capsys.readouterr().err
+    assert f"{out} holds runs of {policy} version 1 as DWA-ADP" in err
+    assert "version 2 now" in err and "move the file away" in err
+    assert out.read_bytes() == before  # nothing written
+    # Under its own label the new version is another row, and may share the file.
+    assert main([*args, "--label", "DWA-ADP v2"]) == 0
+    assert sorted(r.policy_version for r in read_records(out)) == [1, 2]

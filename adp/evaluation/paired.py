@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from adp.evaluation.protocol import drop_duplicates, effective_time
+from adp.evaluation.protocol import check_one_policy_per_row, drop_duplicates, effective_time
 from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
 from adp.evaluation.tables import robot_note, speed_text
 
@@ -170,6 +170,7 @@ def compare(
         if name in (method, baseline):
             cells[(name, _speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
     robot = robot_note([r for r in records if row_name(r) in (method, baseline)])
+    check_one_policy_per_row(r for r in records if row_name(r) in (method, baseline))
 
     speeds_a = {s for (n, s) in cells if n == method}
     speeds_b = {s for (n, s) in cells if n == baseline}

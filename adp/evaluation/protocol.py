@@ -14,7 +14,7 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from adp.evaluation.records import ResultsWarning, RunKey, RunRecord
+from adp.evaluation.records import ResultsError, ResultsWarning, RunKey, RunRecord
 
 FAILED_RUN_TIME_S = 50.0
 """Time a failed run (collision or timeout) counts in the average time."""
@@ -163,6 +163,26 @@ def drop_duplicates(records: Iterable[RunRecord]) -> list[RunRecord]:
             stacklevel=2,
         )
     return out
+
+
+def check_one_policy_per_row(records: Iterable[RunRecord]) -> None:
+    """ResultsError if a row's runs come from more than one policy (path and version): a
+    table or a comparison would average different models in one row.  ``adp eval`` refuses
+    to write such a file; this catches files put together by hand."""
+    policies: dict[str, dict[tuple[str | None, int | None], int]] = defaultdict(
+        lambda: defaultdict(int)
+    )
+    for r in records:
+        policies[r.row][(r.policy_path, r.policy_version)] += 1
+    for row, found in sorted(policies.items()):
+        if len(found) > 1:
+            listed = "; ".join(
+                f"{path} version {v}: {n} runs" for (path, v), n in sorted(found.items(), key=str)
+            )
+            raise ResultsError(
+                f"row {row!r} mixes runs of {len(found)} policies ({listed}): keep one "
+                "policy's runs per row (or tell them apart with adp eval --label)"
+            )
 
 
 def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:

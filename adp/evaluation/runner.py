@@ -174,9 +174,33 @@ class Progress:
 
 
 def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], int]:
-    """Runs of `plan` not yet in `out`, and how many are."""
+    """Runs of `plan` not yet in `out`, and how many are.  An EvaluationError if `out` holds
+    runs of another version of the same policy file in the same row and robot: a retrained
+    policy published over the old one would otherwise be evaluated beside its predecessor's
+    runs, and every table and comparison of that row would average the two models."""
     done = recorded_keys(out)
     policy_version = _policy_version(plan)
+    robot = plant_of(plan.env)
+    if plan.policy is not None:
+        others = sorted(
+            {
+                k.policy_version
+                for k in done
+                if k.policy_path == plan.policy
+                and k.method == plan.method
+                and k.label == plan.label
+                and (k.plant, k.compute_scale) == robot
+                and k.policy_version != policy_version
+            },
+            key=lambda v: -1 if v is None else v,
+        )
+        if others:
+            raise EvaluationError(
+                f"{out} holds runs of {plan.policy} version "
+                f"{', '.join(str(v) for v in others)} as {plan.method}, and {plan.policy} is "
+                f"version {policy_version} now: one results file keeps one policy's runs per "
+                "row (move the file away, or evaluate into another --out or with --label)"
+            )
     todo = []
     for w, s, seed in plan.tasks():
         key = RunKey(
@@ -188,7 +212,7 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
             plan.policy,
             policy_version,
             plan.label,
-            *plant_of(plan.env),
+            *robot,
         )
         if key not in done:
             todo.append((w, s, seed))

@@ -37,6 +37,7 @@ from adp.evaluation.protocol import (
     FAILED_RUN_TIME_S,
     CellSummary,
     Metrics,
+    check_one_policy_per_row,
     drop_duplicates,
     summarize,
     trim_count,
@@ -224,6 +225,7 @@ def build_table(
         records = _restrict_worlds(records, world_ids, world_ids_source)
 
     method_of = _row_methods(records)
+    check_one_policy_per_row(records)
     rows = _rows(records, kind, methods, method_of)
     records = [r for r in records if r.row in rows]
     speed_list = _speeds(records, speeds)
