@@ -21,7 +21,9 @@ main() {
     local budget=${2:-2h} runs=${3:-4}
     source benchmarks/adp_methods.sh
     adp_method "$name"
-    local note=${NOTE:-"one adp local run of bash benchmarks/pipeline.sh $name $budget on this machine (runs/$name), trained until its budget or learner.max_updates ended it"}
+    local trained="bash benchmarks/pipeline.sh $name $budget"
+    [ "${TRAIN:-1}" = 1 ] || trained="bash benchmarks/train.sh $name (then TRAIN=0 bash benchmarks/pipeline.sh $name)"
+    local note=${NOTE:-"the adp local run of $trained on this machine (runs/$name), trained until its budget or learner.max_updates ended it"}
     log() { printf '[pipeline %s] %s (%s)\n' "$name" "$*" "$(date -u +%H:%M:%S)" >&2; }
     if [ "${TRAIN:-1}" = 1 ]; then
         log "training, budget $budget"
@@ -31,7 +33,9 @@ main() {
     .venv/bin/python benchmarks/publish_policy.py "runs/$name" "$name" "$METHOD" \
         --source "$SOURCE" --note "$note"
     log "evaluating $METHOD against $COUNTER, $runs runs per world"
-    bash benchmarks/policies.sh "$name" "$METHOD" "$COUNTER" "$runs" 2
+    # on the default robot against its committed baselines, whatever the caller's environment
+    PLANT=barn BASE=results/eval/baselines_barn.jsonl.gz ADAPTATION=1 \
+        bash benchmarks/policies.sh "$name" "$METHOD" "$COUNTER" "$runs" 2
     log "tables"
     bash benchmarks/tables.sh >/dev/null
     .venv/bin/python scripts/readme_tables.py

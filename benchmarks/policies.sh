@@ -12,44 +12,53 @@
 # (and on the hard50 worlds, the same runs, into NAME_vs_COUNTERPART*_hard50.md), and traces
 # its choices against the clutter with `adp adaptation` (ADAPTATION=0 skips it)
 #
+# The runs are appended to the working copy results/eval/NAME.jsonl (benchmarks/workcopy.py:
+# made from the committed .gz, or checked to be it plus new runs), and `adp eval` refuses to
+# add runs of a new version of NAME.pt to an old version's: move the results away first.
+#
 # PLANT (default barn, the default robot) is the robot the comparison runs on, with
 # baselines_PLANT; the comparison's name has _barn at the end on the barn robot. The
 # ideal-plant policies of issue 13 are NAME=ideal/adp and ideal/mppi-adp (PLANT=ideal for
 # their comparisons as committed, PLANT=barn for the same policies on the BARN robot).
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-NAME=$1 METHOD=$2 COUNTER=$3
-RUNS=${4:-2}
-WORKERS=${5:-2}
-SPEEDS=${6:-1.0,1.5,2.0}
-ADP=${ADP:-.venv/bin/adp}
-POLICY=results/policies/$NAME.pt
-CONFIG=results/policies/$NAME.yaml
-WORK=results/eval/$NAME.jsonl
-OUT=$WORK.gz
-PLANT=${PLANT:-barn}
-BASE=${BASE:-results/eval/baselines_$PLANT.jsonl.gz}
-SUFFIX=$([ "$PLANT" = ideal ] || echo "_$PLANT")  # the comparisons of issue 13 keep their names
-if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then
-    gzip -dc "$OUT" >"$WORK.tmp" && mv "$WORK.tmp" "$WORK"
-fi
-for r in $(seq 1 "$RUNS"); do
-    "$ADP" eval --method "$METHOD" --policy "$POLICY" --config "$CONFIG" --split test \
-        --max-speed "$SPEEDS" --runs "$r" --workers "$WORKERS" --plant "$PLANT" --out "$WORK"
-done
-gzip -9 -n -c "$WORK" >"$OUT.tmp" && mv "$OUT.tmp" "$OUT"
-for fmt in md json; do
-    "$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
-        --plant "$PLANT" --out "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.$fmt"
-done
-# Table II's worlds: the 50 hardest test worlds, from the same runs.
-"$ADP" compare "$OUT" "$BASE" --method "$METHOD" --baseline "$COUNTER" --speeds "$SPEEDS" \
-    --plant "$PLANT" --split hard50 --out "results/eval/${NAME}_vs_${COUNTER}${SUFFIX}_hard50.md"
-# The adaptation (issue 15): every decision of one run per test world and speed (seed 0, the
-# evaluation's first run again, traced) into results/adaptation/NAME$SUFFIX.{jsonl.gz,json,png}.
-if [ "${ADAPTATION:-1}" = 1 ]; then
-    "$ADP" adaptation --method "$METHOD" --policy "$POLICY" --config "$CONFIG" --split test \
-        --max-speed "$SPEEDS" --runs 1 --workers "$WORKERS" --plant "$PLANT" \
-        --out "results/adaptation/$NAME$SUFFIX"
-fi
-cat "results/eval/${NAME}_vs_${COUNTER}$SUFFIX.md"
+
+main() {
+    cd "$(dirname "${BASH_SOURCE[0]}")/.."
+    local usage="usage: bash benchmarks/policies.sh NAME METHOD COUNTERPART [RUNS] [WORKERS] [SPEEDS]"
+    local name=${1:?$usage} method=${2:?$usage} counter=${3:?$usage}
+    local runs=${4:-2} workers=${5:-2} speeds=${6:-1.0,1.5,2.0}
+    local adp=${ADP:-.venv/bin/adp} py=${PYTHON:-.venv/bin/python}
+    local policy=results/policies/$name.pt config=results/policies/$name.yaml
+    local work=results/eval/$name.jsonl
+    local out=$work.gz
+    local plant=${PLANT:-barn}
+    local base=${BASE:-results/eval/baselines_$plant.jsonl.gz}
+    local suffix
+    suffix=$([ "$plant" = ideal ] || echo "_$plant")  # the comparisons of issue 13 keep their names
+    "$py" benchmarks/workcopy.py open "$out" "$work"
+    local r fmt
+    for r in $(seq 1 "$runs"); do
+        "$adp" eval --method "$method" --policy "$policy" --config "$config" --split test \
+            --max-speed "$speeds" --runs "$r" --workers "$workers" --plant "$plant" --out "$work"
+    done
+    "$py" benchmarks/workcopy.py pack "$work" "$out"
+    for fmt in md json; do
+        "$adp" compare "$out" "$base" --method "$method" --baseline "$counter" --speeds "$speeds" \
+            --plant "$plant" --out "results/eval/${name}_vs_${counter}$suffix.$fmt"
+    done
+    # Table II's worlds: the 50 hardest test worlds, from the same runs.
+    "$adp" compare "$out" "$base" --method "$method" --baseline "$counter" --speeds "$speeds" \
+        --plant "$plant" --split hard50 --out "results/eval/${name}_vs_${counter}${suffix}_hard50.md"
+    # The adaptation (issue 15): every decision of one run per test world and speed (seed 0, the
+    # evaluation's first run again, traced) into results/adaptation/NAME$SUFFIX.{jsonl.gz,json,png}.
+    if [ "${ADAPTATION:-1}" = 1 ]; then
+        "$adp" adaptation --method "$method" --policy "$policy" --config "$config" --split test \
+            --max-speed "$speeds" --runs 1 --workers "$workers" --plant "$plant" \
+            --out "results/adaptation/$name$suffix"
+    fi
+    cat "results/eval/${name}_vs_${counter}$suffix.md"
+}
+
+# The body is a function, so that an edit of this file while it runs (an hour or more) does not
+# change what runs.
+main "$@"

@@ -22,13 +22,13 @@ writes
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+from workcopy import open_copy, pack
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "policies"
@@ -126,13 +126,14 @@ def main(argv: list[str] | None = None) -> int:
         + ", ".join(f"{s:.1f}" for s in cfg.actors.max_speeds)
         + " m/s in turn",
         "curves": f"results/policies/{name}_curves.png (numbers in {name}_curves.json; archived "
-        f"checkpoints on 12 fixed training worlds, noise-free, in {name}_heldout.jsonl.gz)",
+        f"checkpoints on {panel_worlds(cfg.run.world_ids)}, noise-free, in "
+        f"{name}_heldout.jsonl.gz)",
     }
     heldout = OUT / f"{name}_heldout.jsonl"
     packed = OUT / f"{name}_heldout.jsonl.gz"
     if not args.skip_curves:
         _check_heldout(packed, heldout, run)
-    from adp.fileio import atomic_open, atomic_write_bytes, atomic_write_json
+    from adp.fileio import atomic_write_bytes, atomic_write_json
 
     OUT.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(OUT / f"{name}.pt", checkpoint.read_bytes())
@@ -141,9 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps(info, indent=2))
     if args.skip_curves:
         return 0
-    if packed.exists() and not heldout.exists():  # go on from the committed evaluations
-        with gzip.open(packed, "rb") as src, open(heldout, "wb") as dst:
-            shutil.copyfileobj(src, dst)
+    open_copy(packed, heldout)  # go on from the committed evaluations
     cmd = [
         args.adp, "curves", str(run), "--eval-archive", "--method", args.method,
         "--ids", HELDOUT_IDS, "--max-speed", HELDOUT_SPEEDS, "--runs", "1",
@@ -152,13 +151,21 @@ def main(argv: list[str] | None = None) -> int:
     ]  # fmt: skip
     print(" ".join(cmd), file=sys.stderr)
     subprocess.run(cmd, check=True)
-    with (
-        open(heldout, "rb") as src,
-        atomic_open(packed, "wb") as handle,
-        gzip.GzipFile(fileobj=handle, mode="wb", compresslevel=9, mtime=0) as dst,
-    ):
-        shutil.copyfileobj(src, dst)
+    pack(heldout, packed)
     return 0
+
+
+def panel_worlds(world_ids: tuple[int, ...] | list[int] | None) -> str:
+    """What the checkpoint panel's worlds are to a run trained on `world_ids` (None: the
+    whole train split, which holds all of them)."""
+    ids = [int(i) for i in HELDOUT_IDS.split(",")]
+    if not world_ids:
+        return f"{len(ids)} fixed training worlds"
+    mine = sum(i in set(world_ids) for i in ids)
+    return (
+        f"{len(ids)} fixed worlds of the train split, {mine} of them among this run's "
+        f"{len(world_ids)} training worlds"
+    )
 
 
 def _learner_device(run: Path) -> str:

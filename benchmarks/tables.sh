@@ -13,37 +13,50 @@
 # table2_vs_paper.md and table3_vs_paper.md Tables II and III beside the paper's, and
 # paired_barn.md every ADP method against its DDP counterpart on Table I's and II's worlds.
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-ADP=${ADP:-.venv/bin/adp}
-OUT=results/tables
-MAIN=(results/eval/baselines_barn.jsonl.gz)
-ABLATION=()
-for name in dwa-adp mppi-adp log-mppi-adp adp; do
-    [ -f "results/eval/$name.jsonl.gz" ] && MAIN+=("results/eval/$name.jsonl.gz")
-done
-for name in adp adp-unc adp-inc adp-25; do
-    [ -f "results/eval/$name.jsonl.gz" ] && ABLATION+=("results/eval/$name.jsonl.gz")
-done
-echo "Tables I and II from: ${MAIN[*]}" >&2
-for fmt in md tex csv; do
-    "$ADP" export "${MAIN[@]}" --plant barn --table main --out "$OUT/table1_barn.$fmt"
-    "$ADP" export "${MAIN[@]}" --plant barn --table hard50 --out "$OUT/table2_barn.$fmt"
-done
-if [ "${#ABLATION[@]}" -gt 0 ]; then
-    echo "Table III from: ${ABLATION[*]}" >&2
-    for fmt in md tex csv; do
-        "$ADP" export "${ABLATION[@]}" --plant barn --table ablation \
-            --methods ADP-Unc,ADP-Dec,ADP-Inc,ADP-25,ADP-75 --out "$OUT/table3_barn.$fmt"
+
+main() {
+    cd "$(dirname "${BASH_SOURCE[0]}")/.."
+    local adp=${ADP:-.venv/bin/adp} out=results/tables name f fmt
+    # Which tables each ADP method's runs go to: benchmarks/adp_methods.sh's TABLES.
+    source benchmarks/adp_methods.sh
+    local main_files=(results/eval/baselines_barn.jsonl.gz) ablation_files=()
+    for name in $ADP_METHOD_NAMES; do
+        adp_method "$name"
+        f=results/eval/$name.jsonl.gz
+        if [ -f "$f" ]; then
+            if [[ " $TABLES " == *" 1 "* ]]; then main_files+=("$f"); fi
+            if [[ " $TABLES " == *" 3 "* ]]; then ablation_files+=("$f"); fi
+        fi
     done
-fi
-# Table I speed by speed beside the ideal plant's runs and the paper's (benchmarks/barn_report.py).
-IDEAL=(results/eval/baselines_ideal.jsonl.gz)
-for f in results/eval/ideal/*.jsonl.gz; do [ -f "$f" ] && IDEAL+=("$f"); done
-.venv/bin/python benchmarks/barn_report.py --barn "${MAIN[@]}" --ideal "${IDEAL[@]}" \
-    --out "$OUT/table1_vs_paper" >/dev/null
-# Tables II and III beside the paper's, and every ADP method paired with its DDP counterpart on
-# Table I's and Table II's worlds (benchmarks/paper_tables.py).
-ALL=("${MAIN[@]}")
-for f in "${ABLATION[@]}"; do [[ " ${ALL[*]} " == *" $f "* ]] || ALL+=("$f"); done
-.venv/bin/python benchmarks/paper_tables.py "${ALL[@]}" --out "$OUT" >/dev/null
-cat "$OUT/table1_barn.md"
+    echo "Tables I and II from: ${main_files[*]}" >&2
+    for fmt in md tex csv; do
+        "$adp" export "${main_files[@]}" --plant barn --table main --out "$out/table1_barn.$fmt"
+        "$adp" export "${main_files[@]}" --plant barn --table hard50 --out "$out/table2_barn.$fmt"
+    done
+    if [ "${#ablation_files[@]}" -gt 0 ]; then
+        echo "Table III from: ${ablation_files[*]}" >&2
+        for fmt in md tex csv; do
+            "$adp" export "${ablation_files[@]}" --plant barn --table ablation \
+                --methods ADP-Unc,ADP-Dec,ADP-Inc,ADP-25,ADP-75 --out "$out/table3_barn.$fmt"
+        done
+    fi
+    # Table I speed by speed beside the ideal plant's runs and the paper's
+    # (benchmarks/barn_report.py).
+    local ideal=(results/eval/baselines_ideal.jsonl.gz)
+    for f in results/eval/ideal/*.jsonl.gz; do
+        if [ -f "$f" ]; then ideal+=("$f"); fi
+    done
+    .venv/bin/python benchmarks/barn_report.py --barn "${main_files[@]}" --ideal "${ideal[@]}" \
+        --out "$out/table1_vs_paper" >/dev/null
+    # Tables II and III beside the paper's, and every ADP method paired with its DDP
+    # counterpart on Table I's and Table II's worlds (benchmarks/paper_tables.py).
+    local all=("${main_files[@]}")
+    for f in "${ablation_files[@]}"; do
+        if [[ " ${all[*]} " != *" $f "* ]]; then all+=("$f"); fi
+    done
+    .venv/bin/python benchmarks/paper_tables.py "${all[@]}" --out "$out" >/dev/null
+    cat "$out/table1_barn.md"
+}
+
+# The body is a function, so that an edit of this file while it runs does not change what runs.
+main "$@"

@@ -14,12 +14,19 @@
 # printed at the end), and `bash benchmarks/policies.sh NAME METHOD COUNTERPART` compares it
 # with its DDP counterpart on the test split; benchmarks/pipeline.sh runs all of it.
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-NAME=${1:?usage: bash benchmarks/train.sh NAME [BUDGET]}
-BUDGET=${2:-2h}
-ADP=${ADP:-.venv/bin/adp}
-source benchmarks/adp_methods.sh
-adp_method "$NAME" || exit 2
-"$ADP" local --config configs/adp.yaml --run-dir "runs/$NAME" --budget "$BUDGET" "${OVERRIDES[@]}"
-echo "publish: .venv/bin/python benchmarks/publish_policy.py runs/$NAME $NAME $METHOD" \
-    "--source \"$SOURCE\""
+
+main() {
+    cd "$(dirname "${BASH_SOURCE[0]}")/.."
+    local name=${1:?usage: bash benchmarks/train.sh NAME [BUDGET]}
+    local budget=${2:-2h} adp=${ADP:-.venv/bin/adp}
+    source benchmarks/adp_methods.sh
+    adp_method "$name" || return 2
+    "$adp" local --config configs/adp.yaml --run-dir "runs/$name" --budget "$budget" \
+        "${OVERRIDES[@]}"
+    echo "publish: .venv/bin/python benchmarks/publish_policy.py runs/$name $name $METHOD" \
+        "--source \"$SOURCE\""
+}
+
+# The body is a function, so that an edit of this file while it runs (hours) does not change
+# what runs.
+main "$@"

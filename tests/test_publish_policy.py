@@ -99,3 +99,42 @@ def test_held_out_runs_of_another_run_are_refused(tmp_path, monkeypatch) -> None
     with pytest.raises(SystemExit, match="another run's checkpoints"):
         publish_policy.main([str(tmp_path / "run"), "dbg", "ADP", "--source", "x"])
     assert not (out / "dbg.pt").exists()
+
+
+def test_the_checkpoint_panel_says_which_of_its_worlds_a_run_trained_on() -> None:
+    assert publish_policy.panel_worlds(None) == "12 fixed training worlds"
+    # ADP-25's worlds (benchmarks/adp_methods.sh) hold 7 of the panel's 12
+    ids = [2, 24, 73, 85, 106, 114, 118, 119, 126, 134, 157, 162, 170, 178, 190, 192, 211,
+           234, 244, 264, 276, 279, 282, 292, 295]  # fmt: skip
+    assert publish_policy.panel_worlds(ids) == (
+        "12 fixed worlds of the train split, 7 of them among this run's 25 training worlds"
+    )
+
+
+def test_a_working_copy_goes_on_from_its_committed_file_and_no_other(tmp_path) -> None:
+    import gzip
+
+    import workcopy
+
+    packed, work = tmp_path / "r.jsonl.gz", tmp_path / "r.jsonl"
+    workcopy.open_copy(packed, work)  # nothing committed yet: nothing to do
+    assert not work.exists()
+    work.write_bytes(b'{"run": 1}\n')
+    workcopy.pack(work, packed)
+    first = packed.read_bytes()
+    workcopy.pack(work, packed)
+    assert packed.read_bytes() == first  # no timestamp or temporary name in the header
+    assert gzip.decompress(first) == b'{"run": 1}\n'
+    with open(work, "ab") as f:  # runs appended to the working copy: it goes on
+        f.write(b'{"run": 2}\n')
+    workcopy.open_copy(packed, work)
+    work.unlink()
+    workcopy.open_copy(packed, work)  # made again from the committed file
+    assert work.read_bytes() == b'{"run": 1}\n'
+    # The committed file changed under an old working copy (a pull): refused, both kept.
+    packed.write_bytes(gzip.compress(b'{"run": 9}\n'))
+    with pytest.raises(SystemExit, match="is not .*r.jsonl.gz with runs appended"):
+        workcopy.open_copy(packed, work)
+    assert work.read_bytes() == b'{"run": 1}\n'
+    with pytest.raises(SystemExit, match="no working copy"):
+        workcopy.main(["pack", str(tmp_path / "none.jsonl"), str(packed)])

@@ -110,7 +110,7 @@ def test_adp_25_trains_on_25_distinct_training_worlds() -> None:
 
 def _adp_method(name: str) -> subprocess.CompletedProcess[str]:
     script = f'source benchmarks/adp_methods.sh; adp_method "{name}" || exit $?; ' + (
-        'echo "$METHOD"; echo "$COUNTER"; printf "%s\\n" "${OVERRIDES[@]}"'
+        'echo "$METHOD"; echo "$COUNTER"; echo "$TABLES"; printf "%s\\n" "${OVERRIDES[@]}"'
     )
     return subprocess.run(
         ["bash", "-c", script], cwd=REPO, capture_output=True, text=True, check=False
@@ -121,7 +121,8 @@ def test_every_adp_method_has_its_ddp_counterpart_and_overrides() -> None:
     """benchmarks/adp_methods.sh, which train.sh and pipeline.sh share: each run name is a
     policy method, compared with the hand-made schedule on the same planner and system, and
     trained with the action mode that method is evaluated in."""
-    from adp.config import load_config
+    from adp.config import apply_overrides, load_config
+    from adp.evaluation.tables import ABLATION_ALIASES, ABLATION_NAMES
     from adp.methods import ddp_counterpart, get_method
 
     text = (REPO / "benchmarks" / "adp_methods.sh").read_text()
@@ -132,7 +133,7 @@ def test_every_adp_method_has_its_ddp_counterpart_and_overrides() -> None:
     for name in names_list:
         done = _adp_method(name)
         assert done.returncode == 0, done.stderr
-        method_name, counter_name, *overrides = done.stdout.splitlines()
+        method_name, counter_name, tables, *overrides = done.stdout.splitlines()
         method, counter = get_method(method_name), get_method(counter_name)
         assert method.needs_policy and counter.schedule == "ddp", name
         assert counter_name == ddp_counterpart(method_name), name
@@ -140,12 +141,15 @@ def test_every_adp_method_has_its_ddp_counterpart_and_overrides() -> None:
         env = dict(o.split("=", 1) for o in overrides if o.startswith("env."))
         assert env.get("env.planner", base.planner) == method.planner, name
         assert env.get("env.action_mode", base.action_mode) == method.action_mode, name
-    # benchmarks/tables.sh reads the evaluation of every one of them
-    tables = (REPO / "benchmarks" / "tables.sh").read_text().splitlines()
-    listed = [
-        x.split(" in ", 1)[1].split(";")[0].split() for x in tables if x.startswith("for name in")
-    ]
-    assert {n for names in listed for n in names} == set(names_list)
+        # the overrides are valid keys and values of configs/adp.yaml (as adp local reads them)
+        cfg = apply_overrides(load_config(REPO / "configs" / "adp.yaml"), overrides)
+        assert cfg.run.name == name
+        # benchmarks/tables.sh puts its runs in Tables I and II, or in the ablation's Table III
+        # (ADP in both: it is ADP-Dec and ADP-75 there)
+        expected = {"1"} if method_name not in ABLATION_NAMES else set()
+        if method_name in ABLATION_NAMES or method_name in ABLATION_ALIASES.values():
+            expected.add("3")
+        assert set(tables.split()) == expected, name
     bad = _adp_method("adp-99")
     assert bad.returncode == 2 and "unknown NAME adp-99" in bad.stderr
 

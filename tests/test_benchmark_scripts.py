@@ -1,0 +1,129 @@
+"""benchmarks/policies.sh and benchmarks/pipeline.sh, run in a scratch copy of their tree with
+a stub `adp` (and a stub interpreter for pipeline.sh's Python steps) that logs its arguments:
+which commands they run, in which order, on which robot, and what they refuse."""
+
+from __future__ import annotations
+
+import gzip
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+STUB = """#!/usr/bin/env bash
+# logs its command line; `eval` appends a run to --out, the others write --out
+echo "$*" >> "$STUB_LOG"
+out=""
+prev=""
+for a in "$@"; do
+    [ "$prev" = --out ] && out=$a
+    prev=$a
+done
+case "$1" in
+    eval) echo '{"run": "'"$*"'"}' >> "$out" ;;
+    compare|adaptation) mkdir -p "$(dirname "$out")"; echo "$1 table" > "$out" ;;
+esac
+"""
+
+
+def _tree(tmp: Path) -> tuple[Path, dict[str, str]]:
+    (tmp / "benchmarks").mkdir()
+    for name in ("policies.sh", "pipeline.sh", "adp_methods.sh", "workcopy.py"):
+        shutil.copy(REPO / "benchmarks" / name, tmp / "benchmarks" / name)
+    (tmp / "results" / "eval").mkdir(parents=True)
+    stub = tmp / "adp-stub"
+    stub.write_text(STUB)
+    stub.chmod(0o755)
+    log = tmp / "calls.log"
+    env = {
+        **os.environ,
+        "ADP": str(stub),
+        "PYTHON": sys.executable,
+        "STUB_LOG": str(log),
+        "PYTHONPATH": str(REPO),
+    }
+    return log, env
+
+
+def _calls(log: Path) -> list[str]:
+    return log.read_text().splitlines() if log.exists() else []
+
+
+def test_policies_sh_evaluates_packs_compares_and_traces(tmp_path) -> None:
+    log, env = _tree(tmp_path)
+    env["PLANT"] = "barn"
+    done = subprocess.run(
+        ["bash", "benchmarks/policies.sh", "dwa-adp", "DWA-ADP", "DWA-DDP", "2", "1"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    calls = _calls(log)
+    assert [c.split()[0] for c in calls] == [
+        "eval",
+        "eval",
+        "compare",
+        "compare",
+        "compare",
+        "adaptation",
+    ]
+    for k, c in enumerate(calls[:2], 1):
+        assert "--method DWA-ADP --policy results/policies/dwa-adp.pt" in c
+        assert f"--runs {k} --workers 1 --plant barn --out results/eval/dwa-adp.jsonl" in c
+    assert "--method DWA-ADP --baseline DWA-DDP" in calls[2]
+    assert "results/eval/baselines_barn.jsonl.gz" in calls[2]
+    assert calls[2].endswith("--out results/eval/dwa-adp_vs_DWA-DDP_barn.md")
+    assert calls[3].endswith("--out results/eval/dwa-adp_vs_DWA-DDP_barn.json")
+    assert "--split hard50" in calls[4] and calls[4].endswith("_barn_hard50.md")
+    assert calls[5].endswith("--out results/adaptation/dwa-adp_barn")
+    work = tmp_path / "results" / "eval" / "dwa-adp.jsonl"
+    packed = gzip.decompress((tmp_path / "results" / "eval" / "dwa-adp.jsonl.gz").read_bytes())
+    assert packed == work.read_bytes() and len(packed.splitlines()) == 2
+    # The committed file changes under the working copy (a pull): nothing is evaluated.
+    (tmp_path / "results" / "eval" / "dwa-adp.jsonl.gz").write_bytes(gzip.compress(b"{}\n"))
+    log.unlink()
+    done = subprocess.run(
+        ["bash", "benchmarks/policies.sh", "dwa-adp", "DWA-ADP", "DWA-DDP", "2", "1"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode != 0 and "with runs appended" in done.stderr
+    assert _calls(log) == [] and len(work.read_bytes().splitlines()) == 2
+    # A missing argument is named.
+    done = subprocess.run(
+        ["bash", "benchmarks/policies.sh", "dwa-adp"], cwd=tmp_path, env=env,
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode != 0 and "usage: bash benchmarks/policies.sh NAME METHOD" in done.stderr
+
+
+@pytest.mark.parametrize("caller_plant", [None, "ideal"])
+def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) -> None:
+    log, env = _tree(tmp_path)
+    # pipeline.sh's own steps: the interpreter and tables.sh are stubs that log too
+    (tmp_path / ".venv" / "bin").mkdir(parents=True)
+    py = tmp_path / ".venv" / "bin" / "python"
+    py.write_text('#!/usr/bin/env bash\necho "python $*" >> "$STUB_LOG"\n')
+    py.chmod(0o755)
+    (tmp_path / "benchmarks" / "tables.sh").write_text('echo "tables.sh" >> "$STUB_LOG"\n')
+    if caller_plant:
+        env["PLANT"] = caller_plant  # left over from an issue-13 command
+    env["TRAIN"] = "0"
+    done = subprocess.run(
+        ["bash", "benchmarks/pipeline.sh", "log-mppi-adp"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    calls = _calls(log)
+    kinds = [c.split()[0] if not c.startswith("python") else c.split()[1] for c in calls]
+    assert kinds == [
+        "benchmarks/publish_policy.py", "eval", "eval", "eval", "eval",
+        "compare", "compare", "compare", "adaptation", "tables.sh", "scripts/readme_tables.py",
+    ]  # fmt: skip
+    assert "runs/log-mppi-adp log-mppi-adp Log-MPPI-ADP" in calls[0]
+    assert "TRAIN=0 bash benchmarks/pipeline.sh log-mppi-adp" in calls[0]  # the note says so
+    assert all("--plant barn" in c for c in calls[1:9])
+    assert "--baseline Log-MPPI-DDP" in calls[5] and "baselines_barn.jsonl.gz" in calls[5]
