@@ -15,16 +15,48 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-BLOCK = re.compile(r"^<!-- include (\S+) -->\n(.*?)^<!-- end include -->$", re.S | re.M)
+START = re.compile(r"<!-- include (\S+) -->")
+END = "<!-- end include -->"
+MARKER = re.compile(r"<!--\s*(end\s*)?include\b")
+"""Anything that looks like either marker; a line that matches this but neither exact form is
+an error (a mistyped end marker would otherwise let a block run on over the next one)."""
+
+
+class BlockError(ValueError):
+    """A malformed include block, named by its line."""
 
 
 def sync(text: str, root: Path) -> tuple[str, list[str]]:
     """`text` with every block replaced by its file's content, and the paths whose blocks
-    changed.  A block naming a missing file is a FileNotFoundError naming the block."""
+    changed.  A block naming a missing file is a FileNotFoundError naming the block; a marker
+    that is malformed, an end without a start, a start inside a block or a block without an
+    end is a BlockError naming the line."""
     stale: list[str] = []
-
-    def fill(m: re.Match[str]) -> str:
-        path = m.group(1)
+    out: list[str] = []
+    lines = text.splitlines(keepends=True)
+    i = 0
+    while i < len(lines):
+        line = lines[i].rstrip("\n")
+        m = START.fullmatch(line)
+        if m is None:
+            if line == END:
+                raise BlockError(f"line {i + 1}: {END} without an include before it")
+            if MARKER.search(line):
+                raise BlockError(f"line {i + 1}: malformed include marker {line!r}")
+            out.append(lines[i])
+            i += 1
+            continue
+        path, first = m.group(1), i + 1
+        j = first
+        while j < len(lines) and lines[j].rstrip("\n") != END:
+            if START.fullmatch(lines[j].rstrip("\n")) or MARKER.search(lines[j]):
+                raise BlockError(
+                    f"line {j + 1}: {lines[j].rstrip()!r} inside the block of {path} opened on "
+                    f"line {first} (its {END} is missing or mistyped)"
+                )
+            j += 1
+        if j == len(lines):
+            raise BlockError(f"line {first}: the block of {path} has no {END}")
         try:
             content = (root / path).read_text()
         except FileNotFoundError:
@@ -32,11 +64,12 @@ def sync(text: str, root: Path) -> tuple[str, list[str]]:
                 f"README block <!-- include {path} -->: no file {path}"
             ) from None
         content = content.rstrip("\n") + "\n"
-        if content != m.group(2):
+        if content != "".join(lines[first:j]):
             stale.append(path)
-        return f"<!-- include {path} -->\n{content}<!-- end include -->"
-
-    return BLOCK.sub(fill, text), stale
+        out.append(f"<!-- include {path} -->\n{content}{END}")
+        out.append("\n" if lines[j].endswith("\n") else "")
+        i = j + 1
+    return "".join(out), stale
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,7 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     root = args.readme.resolve().parent
     text = args.readme.read_text()
-    new, stale = sync(text, root)
+    try:
+        new, stale = sync(text, root)
+    except (BlockError, FileNotFoundError) as exc:
+        print(f"{args.readme}: {exc}", file=sys.stderr)
+        return 2
     if args.check:
         for path in stale:
             print(f"{args.readme}: the block of {path} differs from the file", file=sys.stderr)

@@ -43,8 +43,33 @@ def test_a_block_naming_a_missing_file_fails_with_its_name(tmp_path: Path) -> No
     readme = tmp_path / "README.md"
     readme.write_text("<!-- include nope.md -->\nold\n<!-- end include -->\n")
     done = _run("--readme", str(readme), "--check")
-    assert done.returncode != 0 and "no file nope.md" in done.stderr
+    assert done.returncode == 2 and "no file nope.md" in done.stderr
+    assert "Traceback" not in done.stderr
     assert readme.read_text() == "<!-- include nope.md -->\nold\n<!-- end include -->\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        # a mistyped end marker: the block must not run on over the next one
+        ("<!-- include t.md -->\nold\n<!-- end include-->\nprose\n"
+         "<!-- include t.md -->\nold\n<!-- end include -->\n",
+         "line 3: '<!-- end include-->' inside the block of t.md opened on line 1"),
+        ("<!-- include t.md -->\nold\n", "line 1: the block of t.md has no <!-- end include -->"),
+        ("prose\n<!-- end include -->\n", "line 2: <!-- end include --> without an include"),
+        ("<!--include t.md -->\nold\n<!-- end include -->\n", "line 1: malformed include marker"),
+    ],
+)  # fmt: skip
+def test_a_malformed_block_changes_nothing_and_names_its_line(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    (tmp_path / "t.md").write_text("new\n")
+    readme = tmp_path / "README.md"
+    readme.write_text(text)
+    for args in (["--check"], []):
+        done = _run("--readme", str(readme), *args)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert readme.read_text() == text
 
 
 @pytest.mark.parametrize(
