@@ -76,7 +76,7 @@ def _cells(records: list[Any]) -> tuple[dict[tuple[str, float], dict[str, float]
             "avg_time_s": m.time_s,
             "avg_score": m.score,
             "n_worlds": c.n_worlds,
-            "runs_per_world": c.runs_per_world[0],
+            "runs_per_world": list(c.runs_per_world),
         }
     return cells, records
 
@@ -182,7 +182,7 @@ def markdown(
     from adp.evaluation.method_names import ordered_methods
 
     methods = ordered_methods(m for m, _ in barn)
-    runs = min(int(c["runs_per_world"]) for c in barn.values())
+    runs = {n for c in barn.values() for n in c["runs_per_world"]}
     lines = []
     for s in speeds:
         lines.append(
@@ -203,13 +203,12 @@ def markdown(
                     cells.append(_fmt(None if row is None else row[key], digits))
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    from adp.evaluation.protocol import trim_count
+    from adp.evaluation.protocol import trim_note
 
-    t = trim_count(runs)
     lines.append(
-        f"Ours: the 225 test worlds, {runs} runs per world, the {t} best and {t} worst of "
-        "each world dropped (the paper: 20 runs, 5 and 5 dropped); a failed run counts 50 s "
-        "in the time. The paper has no uniform-dt rows in Table I (–)."
+        f"Ours: the 225 test worlds, {trim_note(runs)} in each world (the paper: 20 runs, 5 "
+        "and 5 dropped); a failed run counts 50 s in the time. The paper has no uniform-dt "
+        "rows in Table I (–)."
     )
     lines.append("")
     lines.append(

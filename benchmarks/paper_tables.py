@@ -106,6 +106,7 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
                         "n_worlds": sp["n_worlds"],
                         "score": metrics["score"],
                         "success_pct": metrics["success_pct"],
+                        "resamples": doc["interval"]["resamples"],
                     }
                 )
     return out
@@ -124,17 +125,10 @@ def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
             ours = None if r["ours"] is None else r["ours"][attr]
             cells += [_fmt(ours, digits), _fmt(r["paper"][PAPER_KEYS[attr]], digits)]
         lines.append("| " + " | ".join(cells) + " |")
-    runs = sorted({n for r in rows if r["ours"] for n in r["ours"]["runs_per_world"]})
-    from adp.evaluation.protocol import trim_count
+    runs = {n for r in rows if r["ours"] for n in r["ours"]["runs_per_world"]}
+    from adp.evaluation.protocol import trim_note
 
-    if not runs:
-        ours = "Ours: no runs yet."
-    elif len(runs) == 1:
-        t = trim_count(runs[0])
-        ours = f"Ours: {runs[0]} runs per world, the {t} best and {t} worst dropped."
-    else:
-        trims = ", ".join(f"{trim_count(n)} and {trim_count(n)} of {n}" for n in runs)
-        ours = f"Ours: {runs[0]}-{runs[-1]} runs per world, the best and worst dropped ({trims})."
+    ours = f"Ours: {trim_note(runs)}." if runs else "Ours: no runs yet."
     lines += [
         "",
         f"{ours} The paper: 20 runs per world, 5 and 5 dropped. A failed run counts 50 s in "
@@ -149,11 +143,16 @@ def paired_markdown(rows: list[dict[str, Any]]) -> str:
         "**Each ADP method against its DDP counterpart on the barn robot**, paired per world "
         "(A − B of the per-world means of all runs, untrimmed; 95 % percentile bootstrap "
         "interval over worlds, as `adp compare`): the test worlds of Table I and the 50 "
-        "hardest of Table II",
+        "hardest of Table II; p: the two-sided sign-flip test on the per-world differences, "
+        "which says more than the interval where few worlds differ; better / worse: worlds "
+        "where A is ahead / behind",
         "",
-        "| A − B | worlds | m/s | n | score Δ [95 % CI] | success Δ (points) [95 % CI] |",
-        "|:--|:--|--:|--:|--:|--:|",
+        "| A − B | worlds | m/s | n | score Δ [95 % CI] | p | success Δ (points) [95 % CI] "
+        "| p | success better / worse |",
+        "|:--|:--|--:|--:|--:|--:|--:|--:|--:|",
     ]
+    from adp.evaluation.paired import p_text
+
     for r in rows:
         cells = [f"{r['method']} − {r['counterpart']}", r["worlds"], f"{r['max_speed']:.1f}"]
         cells.append(str(r["n_worlds"]))
@@ -161,9 +160,12 @@ def paired_markdown(rows: list[dict[str, Any]]) -> str:
             m = r[key]
             lo, hi = m["ci"]
             cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
+            cells.append(p_text(m["p_sign_flip"], r["resamples"]))
+        s = r["success_pct"]
+        cells.append(f"{s['method_better']} / {s['method_worse']}")
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
-        lines.append("| no ADP method with runs beside its counterpart's | | | | | |")
+        lines.append("| no ADP method with runs beside its counterpart's |" + " |" * 8)
     lines.append("")
     return "\n".join(lines)
 

@@ -140,3 +140,18 @@ def test_tables_and_comparisons_refuse_a_row_of_two_policies() -> None:
         _success(r.seed, 12.0, world_id=r.world_id, policy_version=2, label="ADP v2") for r in other
     ]
     build_table(one + relabelled + base, kind="main")
+
+
+def test_trim_note_says_what_was_dropped() -> None:
+    from adp.evaluation.protocol import trim_note
+
+    assert trim_note([4, 4]) == "4 runs per world, the 1 best and 1 worst dropped"
+    assert trim_note([1]) == "1 run per world, none dropped"
+    assert trim_note([2]) == "2 runs per world, none dropped"
+    assert trim_note([20]) == "20 runs per world, the 5 best and 5 worst dropped"
+    assert trim_note([4, 2, 8]) == (
+        "2-8 runs per world (uneven across worlds or methods), the best and worst n/4 dropped "
+        "at each end (0 of 2, 1 of 4, 2 of 8)"
+    )
+    with pytest.raises(ValueError, match="no runs"):
+        trim_note([])

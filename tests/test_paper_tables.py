@@ -71,7 +71,16 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     assert got[("ADP", "DDP", "test")]["n_worlds"] == 8
     assert got[("ADP", "DDP", "test")]["success_pct"]["mean_diff"] == 100.0 / 8
     assert got[("ADP", "DDP", "hard50")]["success_pct"]["mean_diff"] == 100.0 / 4
-    assert "| ADP − DDP | hard50 | 1.5 | 4 | +0.1250" in (out / "paired_barn.md").read_text()
+    md = (out / "paired_barn.md").read_text()
+    assert "| ADP − DDP | hard50 | 1.5 | 4 | +0.1250" in md
+    # success: one world of four better, none worse; a sign-flip p of 1 (half the flips of a
+    # single nonzero difference reach it), which the interval alone would not say
+    row = [x for x in md.splitlines() if x.startswith("| ADP − DDP | hard50 |")][0]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[6].startswith("+25.00 [") and cells[7] == "1.0000" and cells[8] == "1 / 0"
+    assert "Ours: 4 runs per world, the 1 best and 1 worst dropped." in (
+        out / "table2_vs_paper.md"
+    ).read_text()
 
 
 @pytest.mark.filterwarnings("ignore::adp.evaluation.records.ResultsWarning")

@@ -357,7 +357,7 @@ def render_markdown(c: Comparison) -> str:
                 f"| {_runs_text(s.runs_a)} / {_runs_text(s.runs_b)} "
                 f"| {m.mean_a:.{k}f} | {m.mean_b:.{k}f} | {_signed(m.mean_diff, k)} "
                 f"| [{_signed(m.ci_low, k)}, {_signed(m.ci_high, k)}] "
-                f"| {m.a_better} / {m.a_worse} / {m.equal} | {_p_text(m.p_sign_flip, c.resamples)} |"
+                f"| {m.a_better} / {m.a_worse} / {m.equal} | {p_text(m.p_sign_flip, c.resamples)} |"
             )
     lines += [
         "",
@@ -379,8 +379,9 @@ def render_markdown(c: Comparison) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _p_text(p: float, resamples: int) -> str:
-    # No flip reached the observed difference: p is then at its floor, 1 / (resamples + 1).
+def p_text(p: float, resamples: int) -> str:
+    """A sign-flip p-value as the reports print it ("≤ " when no flip reached the observed
+    difference: p is then at its floor, 1 / (resamples + 1))."""
     floor = "≤ " if p <= 1.0 / (resamples + 1) * (1 + 1e-9) else ""
     return floor + (f"{p:.4f}" if p >= 1e-3 else f"{p:.1e}")
 

@@ -79,6 +79,24 @@ def trim_count(n_runs: int) -> int:
     return n_runs // 4
 
 
+def trim_note(runs_per_world: Iterable[int]) -> str:
+    """How many runs per world the cells have and what the protocol dropped, in words, e.g.
+    "4 runs per world, the 1 best and 1 worst dropped" (the benchmarks' notes under tables
+    beside the paper's).  ValueError for no counts."""
+    counts = sorted(set(runs_per_world))
+    if not counts:
+        raise ValueError("trim_note: no runs per world given")
+    if len(counts) == 1:
+        n, k = counts[0], trim_count(counts[0])
+        runs = f"{n} run{'s' if n != 1 else ''} per world"
+        return f"{runs}, none dropped" if k == 0 else f"{runs}, the {k} best and {k} worst dropped"
+    trims = ", ".join(f"{trim_count(n)} of {n}" for n in counts)
+    return (
+        f"{counts[0]}-{counts[-1]} runs per world (uneven across worlds or methods), the best "
+        f"and worst n/4 dropped at each end ({trims})"
+    )
+
+
 def effective_time(record: RunRecord) -> float:
     """The run's time as averaged: its traversal time if it succeeded, else 50 s."""
     return record.time_s if record.success else FAILED_RUN_TIME_S
