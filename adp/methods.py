@@ -75,12 +75,17 @@ def ddp_counterpart(name: str) -> str:
     m = get_method(name)
     if not m.needs_policy:
         raise ValueError(f"{name} has no learned schedule, so no DDP counterpart")
-    (found,) = [
+    found = [
         c.name
         for c in METHODS.values()
         if c.schedule == "ddp" and (c.planner, c.system) == (m.planner, m.system)
     ]
-    return found
+    if len(found) != 1:
+        raise ValueError(
+            f"{name}: {len(found)} methods with the DDP schedule on planner {m.planner} and "
+            f"system {m.system} ({', '.join(found) or 'none'}); a DDP counterpart must be one"
+        )
+    return found[0]
 
 
 def make_controller(

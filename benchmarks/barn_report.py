@@ -37,12 +37,38 @@ COLUMNS = (
 
 
 def read_paper(path: Path) -> dict[tuple[str, float], dict[str, float]]:
-    rows = [line for line in path.read_text().splitlines() if not line.startswith("#")]
-    out = {}
-    for r in csv.DictReader(rows):
-        out[(r["method"], float(r["max_speed"]))] = {
-            k: float(v) for k, v in r.items() if k not in ("method", "max_speed")
-        }
+    """A paper table typed into a CSV (benchmarks/data/paper_table*.csv; lines starting with #
+    are comments): (method, max speed) -> column -> value.  A cell that is not a number, a
+    short row or a row given twice is a SystemExit naming the file, line and column."""
+    numbered = [
+        (n, line)
+        for n, line in enumerate(path.read_text().splitlines(), 1)
+        if not line.startswith("#")
+    ]
+    if not numbered:
+        raise SystemExit(f"{path}: no header line")
+    reader = csv.reader(line for _, line in numbered)
+    header = next(reader)
+    if header[:2] != ["method", "max_speed"]:
+        raise SystemExit(f"{path}:{numbered[0][0]}: the header must start method,max_speed")
+    out: dict[tuple[str, float], dict[str, float]] = {}
+    for (n, _), cells in zip(numbered[1:], reader, strict=True):
+        if len(cells) != len(header):
+            raise SystemExit(f"{path}:{n}: {len(cells)} cells, the header has {len(header)}")
+        values = {}
+        for col, (name, text) in enumerate(zip(header, cells, strict=True), 1):
+            if name == "method":
+                continue
+            try:
+                values[name] = float(text)
+            except ValueError:
+                raise SystemExit(
+                    f"{path}:{n}: column {col} ({name}) is {text!r}, not a number"
+                ) from None
+        key = (cells[0], values.pop("max_speed"))
+        if key in out:
+            raise SystemExit(f"{path}:{n}: {key[0]} at {key[1]:g} m/s is given twice")
+        out[key] = values
     return out
 
 
@@ -94,27 +120,43 @@ def latency(records: list[Any]) -> dict[str, dict[str, float]]:
     }
 
 
+def paired_rows(
+    records: list[Any], a: str, b: str, speeds: list[float] | None = None
+) -> list[dict[str, Any]]:
+    """`adp compare`'s A − B per speed as rows: max_speed, n_worlds, the comparison's
+    bootstrap resamples, and each metric's JSON entry under its key (score, success_pct,
+    time_s).  Shared with paper_tables.py."""
+    from adp.evaluation.paired import compare, to_jsonable
+
+    doc = to_jsonable(compare(records, a, b, speeds=speeds))
+    return [
+        {
+            "max_speed": sp["max_speed"],
+            "n_worlds": sp["n_worlds"],
+            "resamples": doc["interval"]["resamples"],
+            **{m["metric"]: m for m in sp["metrics"]},
+        }
+        for sp in doc["speeds"]
+    ]
+
+
+def delta_cell(metric: dict[str, Any], digits: int) -> str:
+    """A metric's mean difference with its interval: "+0.0292 [+0.0238, +0.0344]"."""
+    lo, hi = metric["ci"]
+    return f"{metric['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
+
+
 def uniform_vs_ddp(records: list[Any], speeds: list[float]) -> list[dict[str, Any]]:
     """Per planner and speed, uniform dt (A) against the DDP schedule (B), as adp compare."""
-    from adp.evaluation.paired import compare, row_name, to_jsonable
+    from adp.evaluation.paired import row_name
 
     rows = {row_name(r) for r in records}
-    out = []
-    for uniform, ddp in PAIRS:
-        if uniform not in rows or ddp not in rows:
-            continue
-        doc = to_jsonable(compare(records, uniform, ddp, speeds=speeds))
-        for sp in doc["speeds"]:
-            out.append(
-                {
-                    "uniform": uniform,
-                    "ddp": ddp,
-                    "max_speed": sp["max_speed"],
-                    "n_worlds": sp["n_worlds"],
-                    **{m["metric"]: m for m in sp["metrics"]},
-                }
-            )
-    return out
+    return [
+        {"uniform": uniform, "ddp": ddp, **row}
+        for uniform, ddp in PAIRS
+        if uniform in rows and ddp in rows
+        for row in paired_rows(records, uniform, ddp, speeds)
+    ]
 
 
 def scaled_ot(records: list[Any]) -> list[Any]:
@@ -239,9 +281,7 @@ def markdown(
         for p in pairs:
             cells = [f"{p['uniform']} − {p['ddp']}", f"{p['max_speed']:.1f}"]
             for key, digits in (("score", 4), ("success_pct", 2), ("time_s", 2)):
-                m = p[key]
-                lo, hi = m["ci"]
-                cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
+                cells.append(delta_cell(p[key], digits))
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
     if convention:

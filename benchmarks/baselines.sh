@@ -11,8 +11,9 @@
 # Runs are added one pass at a time (pass r adds run r of every method, speed and world), so
 # an interrupted evaluation still covers every method evenly; rerunning resumes where it
 # stopped (adp eval skips recorded runs).  The evaluation appends to the plain working file
-# results/eval/baselines_PLANT.jsonl (not committed; recreated from the committed .gz when
-# missing), which is compressed into the committed file once every pass is done.
+# results/eval/baselines_PLANT.jsonl (not committed; made from the committed .gz when missing,
+# else checked to be it plus new runs: benchmarks/workcopy.py), which is compressed into the
+# committed file once every pass is done.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 RUNS=${1:-4}
@@ -23,16 +24,14 @@ NAME=baselines_$PLANT
 WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
 METHODS=(DDP MPPI-DDP DWA-DDP DWA MPPI Log-MPPI-DDP Log-MPPI)
-if [ ! -e "$WORK" ] && [ -e "$OUT" ]; then
-    gzip -dc "$OUT" >"$WORK.tmp" && mv "$WORK.tmp" "$WORK"
-fi
+"${PYTHON:-.venv/bin/python}" benchmarks/workcopy.py open "$OUT" "$WORK"
 for r in $(seq 1 "$RUNS"); do
     for m in "${METHODS[@]}"; do
         "$ADP" eval --method "$m" --split test --max-speed 1.0,1.5,2.0 --runs "$r" \
             --workers "$WORKERS" --plant "$PLANT" --out "$WORK"
     done
 done
-gzip -9 -n -c "$WORK" >"$OUT.tmp" && mv "$OUT.tmp" "$OUT"
+"${PYTHON:-.venv/bin/python}" benchmarks/workcopy.py pack "$WORK" "$OUT"
 for fmt in md tex csv; do
     "$ADP" export "$OUT" --plant "$PLANT" --format "$fmt" --out "results/tables/$NAME.$fmt"
 done

@@ -77,8 +77,9 @@ def beside_paper(
 def paired(records: list[Any]) -> list[dict[str, Any]]:
     """Every ADP method with runs against its DDP counterpart, on all the records' worlds
     (the test split) and on the hard50 worlds."""
+    from barn_report import paired_rows
+
     from adp.evaluation.cli import hard50_ids
-    from adp.evaluation.paired import compare, to_jsonable
     from adp.methods import METHODS, ddp_counterpart
     from adp.worlds.splits import split_ids
 
@@ -94,19 +95,17 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
             ("test", records),
             ("hard50", [r for r in records if r.world_id in hard]),
         ):
-            doc = to_jsonable(compare(recs, method, counter))
-            for sp in doc["speeds"]:
-                metrics = {m["metric"]: m for m in sp["metrics"]}
+            for row in paired_rows(recs, method, counter):
                 out.append(
                     {
                         "method": method,
                         "counterpart": counter,
                         "worlds": worlds,
-                        "max_speed": sp["max_speed"],
-                        "n_worlds": sp["n_worlds"],
-                        "score": metrics["score"],
-                        "success_pct": metrics["success_pct"],
-                        "resamples": doc["interval"]["resamples"],
+                        "max_speed": row["max_speed"],
+                        "n_worlds": row["n_worlds"],
+                        "score": row["score"],
+                        "success_pct": row["success_pct"],
+                        "resamples": row["resamples"],
                     }
                 )
     return out
@@ -151,16 +150,16 @@ def paired_markdown(rows: list[dict[str, Any]]) -> str:
         "| p | success better / worse |",
         "|:--|:--|--:|--:|--:|--:|--:|--:|--:|",
     ]
+    from barn_report import delta_cell
+
     from adp.evaluation.paired import p_text
 
     for r in rows:
         cells = [f"{r['method']} − {r['counterpart']}", r["worlds"], f"{r['max_speed']:.1f}"]
         cells.append(str(r["n_worlds"]))
         for key, digits in (("score", 4), ("success_pct", 2)):
-            m = r[key]
-            lo, hi = m["ci"]
-            cells.append(f"{m['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]")
-            cells.append(p_text(m["p_sign_flip"], r["resamples"]))
+            cells.append(delta_cell(r[key], digits))
+            cells.append(p_text(r[key]["p_sign_flip"], r["resamples"]))
         s = r["success_pct"]
         cells.append(f"{s['method_better']} / {s['method_worse']}")
         lines.append("| " + " | ".join(cells) + " |")

@@ -122,3 +122,30 @@ def test_score_convention_rescores_with_ot_at_the_run_speed(tmp_path: Path) -> N
     assert "| DDP | 1.5 | 0.298 | 0.289 | – | – | – |" in md  # every paper row is listed
     assert "| DDP | 1.0 | 0.473 | 0.477 | 0.333 | 0.500 | 0.500 |" in md
     assert "ours stay up to 0.167 below the bound" in md  # 0.5 - 1/3 at 2 m/s
+
+
+def test_a_mistyped_paper_table_names_its_file_line_and_column(tmp_path: Path) -> None:
+    import pytest
+
+    path = tmp_path / "paper.csv"
+    head = "# typed in\nmethod,max_speed,success_pct,avg_score\n"
+    path.write_text(head + "DDP,1.5,96.6,0.483\n")
+    assert barn_report.read_paper(path) == {("DDP", 1.5): {"success_pct": 96.6, "avg_score": 0.483}}
+    for body, message in (
+        ("DDP,1.5,96.6,O.483\n", "paper.csv:3: column 4 (avg_score) is 'O.483', not a number"),
+        ("DDP,1.5,96.6\n", "paper.csv:3: 3 cells, the header has 4"),
+        ("DDP,1.5,96.6,0.483\nDDP,1.5,90,0.4\n", "paper.csv:4: DDP at 1.5 m/s is given twice"),
+    ):
+        path.write_text(head + body)
+        with pytest.raises(SystemExit, match=message.replace("(", r"\(").replace(")", r"\)")):
+            barn_report.read_paper(path)
+
+
+def test_a_ddp_counterpart_is_one_method() -> None:
+    import pytest
+
+    from adp.methods import ddp_counterpart
+
+    assert ddp_counterpart("Log-MPPI-ADP") == "Log-MPPI-DDP"
+    with pytest.raises(ValueError, match="DDP has no learned schedule"):
+        ddp_counterpart("DDP")

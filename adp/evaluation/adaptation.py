@@ -226,7 +226,11 @@ def _rho_text(rho: float | None) -> str:
 
 def write_rows(rows: Sequence[Row], path: Path) -> None:
     """One JSON line per decision, gzipped, written atomically (adp.fileio.atomic_open)."""
-    with atomic_open(path, "wb") as handle, gzip.GzipFile(fileobj=handle, mode="wb") as gz:
+    with (
+        atomic_open(path, "wb") as handle,
+        # no timestamp or (temporary) name in the header: the same decisions, the same bytes
+        gzip.GzipFile(filename="", fileobj=handle, mode="wb", mtime=0) as gz,
+    ):
         for r in rows:
             d = asdict(r.decision)
             line: dict[str, Any] = {"world_id": r.world_id, "max_speed": r.max_speed}
