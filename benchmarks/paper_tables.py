@@ -111,7 +111,7 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
     return out
 
 
-def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
+def beside_markdown(title: str, rows: list[dict[str, Any]], extra: str = "") -> str:
     from barn_report import _fmt
 
     head = ["Method", "m/s"]
@@ -131,7 +131,7 @@ def beside_markdown(title: str, rows: list[dict[str, Any]]) -> str:
     lines += [
         "",
         f"{ours} The paper: 20 runs per world, 5 and 5 dropped. A failed run counts 50 s in "
-        "the time; – : no runs.",
+        "the time; – : no runs." + (f" {extra}" if extra else ""),
         "",
     ]
     return "\n".join(lines)
@@ -186,12 +186,17 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"{', '.join(map(str, args.results))}: no runs on the {PLANT} plant")
     args.out.mkdir(parents=True, exist_ok=True)
     outputs = (
-        ("table2_vs_paper", "hard50", args.paper2, "**Table II**: the 50 hardest test worlds"),
-        ("table3_vs_paper", "ablation", args.paper3, "**Table III**: the ablation, test worlds"),
-    )
-    for name, kind, path, title in outputs:
+        ("table2_vs_paper", "hard50", args.paper2, "**Table II**: the 50 hardest test worlds", ""),
+        ("table3_vs_paper", "ablation", args.paper3, "**Table III**: the ablation, test worlds",
+         "ADP-125 and ADP-175, the paper's policies trained on 125 and 175 worlds, are not "
+         "trained here: the official split has 75 training worlds, and more would be test "
+         "worlds."),
+    )  # fmt: skip
+    for name, kind, path, title, extra in outputs:
         rows = beside_paper(records, kind, read_paper(path))
-        text = beside_markdown(f"{title} (ours on the barn robot; the paper as printed)", rows)
+        text = beside_markdown(
+            f"{title} (ours on the barn robot; the paper as printed)", rows, extra
+        )
         atomic_write_text(args.out / f"{name}.md", text + "\n")
         write_result(
             args.out / f"{name}.json", {"benchmark": "paper_tables", "table": kind, "rows": rows}
