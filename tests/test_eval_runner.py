@@ -201,3 +201,22 @@ def test_eval_refuses_to_add_a_new_version_of_a_policy_to_its_old_runs(
     # Under its own label the new version is another row, and may share the file.
     assert main([*args, "--label", "DWA-ADP v2"]) == 0
     assert sorted(r.policy_version for r in read_records(out)) == [1, 2]
+    # A policy trained again from scratch reaches version 1 again: the runs of the old
+    # version 1 are not taken for its own (the checkpoint's publication time tells them apart).
+    out.unlink()
+    shutil.copyfile(rd.checkpoints_dir / "policy-000001.pt", policy)
+    assert main(args) == 0
+    (first,) = read_records(out)
+    assert first.policy_created_unix is not None and first.policy_created_unix > 0
+    other = RunDir.create(tmp_path / "again", cfg)
+    publish_policy(
+        other.checkpoints_dir, actor, version=1, updates=0, transitions_seen=0,
+        config_hash=config_hash(cfg),
+    )  # fmt: skip
+    shutil.copyfile(other.checkpoints_dir / "policy-000001.pt", policy)
+    before = out.read_bytes()
+    capsys.readouterr()
+    assert main([*args, "--runs", "2"]) != 0
+    err = capsys.readouterr().err
+    assert f"holds runs of {policy} version 1 as DWA-ADP from another checkpoint" in err
+    assert "trained again" in err and out.read_bytes() == before

@@ -38,6 +38,9 @@ class PolicySource:
     fn: PolicyFn
     path: str | None = None
     version: int | None = None
+    created_unix: float | None = None
+    """When the checkpoint was published (its own record): tells two checkpoints of one
+    version apart, e.g. a policy retrained from scratch and published under the same name."""
 
 
 def resolve_policy_path(policy: str) -> str:
@@ -97,10 +100,15 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
         k = env.mapping.dim
         ideal, barn = observation_size(k, "ideal"), observation_size(k, "barn")
         if (meta.spec.obs_dim, obs_dim) == (ideal, barn):
-            return PolicySource(lambda obs: runner(obs[:-1]), str(policy), meta.version)
+            return PolicySource(
+                lambda obs: runner(obs[:-1]), str(policy), meta.version, meta.created_unix
+            )
         if (meta.spec.obs_dim, obs_dim) == (barn, ideal):
             return PolicySource(
-                lambda obs: runner(np.append(obs, np.float32(0.0))), str(policy), meta.version
+                lambda obs: runner(np.append(obs, np.float32(0.0))),
+                str(policy),
+                meta.version,
+                meta.created_unix,
             )
     if (meta.spec.obs_dim, meta.spec.action_dim) != (obs_dim, env.mapping.dim):
         raise CheckpointError(
@@ -108,7 +116,7 @@ def policy_source(method: Method, env: ADPNavEnv, policy: str | None) -> PolicyS
             f"{meta.spec.action_dim} actions, but method {method.name} ({method.action_mode} "
             f"mode) needs {obs_dim} and {env.mapping.dim}"
         )
-    return PolicySource(runner, str(policy), meta.version)
+    return PolicySource(runner, str(policy), meta.version, meta.created_unix)
 
 
 def plant_of(env: EnvConfig | None) -> tuple[str, float]:
@@ -271,6 +279,7 @@ def run_episode(
         policy_path=source.path,
         policy_version=source.version,
         software_version=__version__,
+        policy_created_unix=source.created_unix,
         plant=plant,
         compute_scale=scale,
         latency_ms_mean=1e3 * ep.latency_mean,

@@ -21,6 +21,11 @@ Every run names the robot it ran on: ``"plant"`` (``barn`` or ``ideal``, adp.sim
 ``"compute_scale"`` of its planning latency and the ``"latency_ms_mean"`` it met per cycle.
 Lines written before the plant existed have none of the three and read as the ideal plant
 (scale 1, latency 0), which is the robot they ran on.
+
+A run of a policy checkpoint also has ``"policy_created_unix"``, when that checkpoint was
+published: a policy retrained from scratch and published under the same path can reach the
+same version number, and the runner must not take the old one's runs for its own.  Older lines
+have none and are taken as they are.
 """
 
 from __future__ import annotations
@@ -118,6 +123,10 @@ class RunRecord:
     """``env.compute_scale`` of the run (its planning latency's factor; 1 on the ideal plant)."""
     latency_ms_mean: float = 0.0
     """Mean planning latency per cycle (ms of simulated time; 0 on the ideal plant)."""
+    policy_created_unix: float | None = None
+    """When the policy checkpoint was published (``CheckpointMeta.created_unix``): two
+    checkpoints of the same path and version are the same policy only if it matches.  None
+    for methods without a checkpoint and in lines written before it was recorded."""
 
     @property
     def row(self) -> str:
@@ -143,8 +152,9 @@ class RunRecord:
 
     def to_dict(self) -> dict[str, Any]:
         data = {"v": SCHEMA_VERSION, **dataclasses.asdict(self)}
-        if data["label"] is None:
-            del data["label"]  # optional: unlabelled lines stay as they always were
+        for optional in ("label", "policy_created_unix"):
+            if data[optional] is None:
+                del data[optional]  # unlabelled, policy-less lines stay as they always were
         return data
 
     def to_json(self) -> str:
@@ -184,7 +194,9 @@ class RunRecord:
         return cls.from_dict(data, source=source)
 
 
-_OPTIONAL_FIELDS = frozenset({"label", "plant", "compute_scale", "latency_ms_mean"})
+_OPTIONAL_FIELDS = frozenset(
+    {"label", "plant", "compute_scale", "latency_ms_mean", "policy_created_unix"}
+)
 """Fields a line may leave out (the dataclass default applies)."""
 
 
@@ -255,3 +267,7 @@ def _validate(r: RunRecord) -> None:
         raise RecordError("plant", f"expected one of {', '.join(get_args(Plant))}, got {r.plant!r}")
     _check_number("compute_scale", r.compute_scale, positive=True)
     _check_number("latency_ms_mean", r.latency_ms_mean)
+    if r.policy_created_unix is not None:
+        _check_number("policy_created_unix", r.policy_created_unix, positive=True)
+        if r.policy_path is None:
+            raise RecordError("policy_created_unix", "set while policy_path is null")

@@ -26,7 +26,7 @@ from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.errors import EvaluationError
 from adp.evaluation.episode import Decision, make_env, plant_of, policy_source, run_episode
 from adp.evaluation.records import RunKey, RunRecord
-from adp.evaluation.results_file import ResultsWriter, recorded_keys
+from adp.evaluation.results_file import ResultsWriter, read_records
 from adp.evaluation.workers import WorkerPool
 from adp.jobenv import settle_heap, stop_signals_handled
 from adp.methods import get_method
@@ -175,23 +175,25 @@ class Progress:
 
 def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], int]:
     """Runs of `plan` not yet in `out`, and how many are.  An EvaluationError if `out` holds
-    runs of another version of the same policy file in the same row and robot: a retrained
-    policy published over the old one would otherwise be evaluated beside its predecessor's
-    runs, and every table and comparison of that row would average the two models."""
-    done = recorded_keys(out)
-    policy_version = _policy_version(plan)
+    runs of another checkpoint at the same policy path in the same row and robot, another
+    version or the same version published at another time: a policy retrained and published
+    over the old one would otherwise be evaluated beside (or taken for) its predecessor, and
+    every table and comparison of that row would average the two models."""
+    records = read_records(out) if Path(out).exists() else []
+    done = {r.key() for r in records}
+    policy_version, created = _policy_identity(plan)
     robot = plant_of(plan.env)
     if plan.policy is not None:
+        mine = [
+            r
+            for r in records
+            if r.policy_path == plan.policy
+            and r.method == plan.method
+            and r.label == plan.label
+            and (r.plant, r.compute_scale) == robot
+        ]
         others = sorted(
-            {
-                k.policy_version
-                for k in done
-                if k.policy_path == plan.policy
-                and k.method == plan.method
-                and k.label == plan.label
-                and (k.plant, k.compute_scale) == robot
-                and k.policy_version != policy_version
-            },
+            {r.policy_version for r in mine if r.policy_version != policy_version},
             key=lambda v: -1 if v is None else v,
         )
         if others:
@@ -200,6 +202,21 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
                 f"{', '.join(str(v) for v in others)} as {plan.method}, and {plan.policy} is "
                 f"version {policy_version} now: one results file keeps one policy's runs per "
                 "row (move the file away, or evaluate into another --out or with --label)"
+            )
+        stale = {
+            r.policy_created_unix
+            for r in mine
+            if r.policy_created_unix is not None
+            and created is not None
+            and r.policy_created_unix != created
+        }
+        if stale:
+            raise EvaluationError(
+                f"{out} holds runs of {plan.policy} version {policy_version} as {plan.method} "
+                f"from another checkpoint of that version (published at unix time "
+                f"{min(stale):.3f}, this one at {created:.3f}): the policy was trained again "
+                "and published under the same name; move the file away, or evaluate into "
+                "another --out or with --label"
             )
     todo = []
     for w, s, seed in plan.tasks():
@@ -219,14 +236,16 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
     return todo, len(plan.tasks()) - len(todo)
 
 
-def _policy_version(plan: EvalPlan) -> int | None:
+def _policy_identity(plan: EvalPlan) -> tuple[int | None, float | None]:
+    """The version and publication time of the plan's policy (None, None without one)."""
     if plan.policy is None:
-        return None
+        return None, None
     if plan.policy == "ddp":
-        return 0
+        return 0, None
     from adp.checkpoints import load_policy
 
-    return load_policy(plan.policy)[1].version
+    meta = load_policy(plan.policy)[1]
+    return meta.version, meta.created_unix
 
 
 class StopRequest:
