@@ -12,7 +12,10 @@ the baselines and every evaluated policy) and the paper's Tables II and III as p
 - ``results/tables/paired_barn.{md,json}``: for each ADP method with runs, its per-world paired
   difference from its DDP counterpart (``adp.methods.ddp_counterpart``) in score and success,
   with percentile bootstrap intervals over worlds (``adp compare``'s computation), on the test
-  worlds (Table I) and on the hard50 worlds (Table II), at every speed both have.
+  worlds (Table I) and on the hard50 worlds (Table II), at every speed both have;
+- ``results/tables/trained_barn.{md,json}``: issue 15's trained methods, each with its
+  published policy and budget (``results/policies/NAME.json``) and whether it meets the issue's
+  target against its counterpart (the README's status table).
 
     .venv/bin/python benchmarks/paper_tables.py results/eval/baselines_barn.jsonl.gz results/eval/adp.jsonl.gz
 """
@@ -169,12 +172,114 @@ def paired_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+NOT_TRAINED = {
+    "ADP-125": "trained on 125 worlds in the paper; the official split has 75 training worlds",
+    "ADP-175": "trained on 175 worlds in the paper; the official split has 75 training worlds",
+}
+
+
+def trained(pairs: list[dict[str, Any]], policies: Path) -> list[dict[str, Any]]:
+    """Issue 15's trained methods, one row each: its published policy and training budget
+    (``results/policies/*.json`` of the barn plant) and, from `pairs` (``paired``), its
+    difference from its DDP counterpart on the test worlds at each speed, and whether it
+    meets the issue's target there: ahead in success and in score, the score's interval
+    above zero, at every speed."""
+    import json
+
+    from adp.evaluation.tables import ABLATION_ALIASES
+    from adp.methods import METHODS, ddp_counterpart
+
+    published: dict[str, dict[str, Any]] = {}
+    for path in sorted(policies.glob("*.json")):
+        info = json.loads(path.read_text())
+        if isinstance(info, dict) and info.get("plant") == PLANT and "method" in info:
+            published[info["method"]] = info
+    rows = []
+    for method in METHODS:
+        if not METHODS[method].needs_policy or method in ABLATION_ALIASES:
+            continue
+        if method in NOT_TRAINED:
+            continue
+        tests = [p for p in pairs if p["method"] == method and p["worlds"] == "test"]
+        info = published.get(method)
+        met = None
+        if len(tests) == 3:
+            met = all(p["score"]["ci"][0] > 0 and p["success_pct"]["mean_diff"] > 0 for p in tests)
+        rows.append(
+            {
+                "method": method,
+                "counterpart": ddp_counterpart(method),
+                "policy": None if info is None else info["policy"],
+                "updates": None if info is None else info["updates"],
+                "wall_s": None if info is None else info["wall_s"],
+                "sessions": None if info is None else info["sessions"],
+                "test": [
+                    {
+                        "max_speed": p["max_speed"],
+                        "score_diff": p["score"]["mean_diff"],
+                        "score_ci": p["score"]["ci"],
+                        "success_diff": p["success_pct"]["mean_diff"],
+                        "success_ci": p["success_pct"]["ci"],
+                    }
+                    for p in tests
+                ],
+                "target_met": met,
+            }
+        )
+    return rows
+
+
+def trained_markdown(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "**Issue 15's trained policies on the barn robot**, each against its DDP counterpart "
+        "on the 225 test worlds (paired per world, `paired_barn.md`); target: ahead in "
+        "success and in score at 1.0, 1.5 and 2.0 m/s, the score's interval above zero",
+        "",
+        "| Method | policy | trained | vs | score Δ 1.0 / 1.5 / 2.0 | success Δ (points) | "
+        "target |",
+        "|:--|:--|:--|:--|:--|:--|:--|",
+    ]
+
+    def mark(lo: float, hi: float) -> str:
+        return "" if lo > 0 or hi < 0 else "°"
+
+    for r in rows:
+        if r["policy"] is None:
+            lines.append(f"| {r['method']} | – | not yet | {r['counterpart']} | – | – | – |")
+            continue
+        budget = (
+            f"{r['updates']:,} updates, {r['wall_s'] / 60:.1f} min, "
+            f"{r['sessions']} session{'s' if r['sessions'] != 1 else ''}"
+        )
+        score = " / ".join(f"{p['score_diff']:+.3f}{mark(*p['score_ci'])}" for p in r["test"])
+        success = " / ".join(f"{p['success_diff']:+.2f}{mark(*p['success_ci'])}" for p in r["test"])
+        target = {True: "met", False: "missed", None: "not evaluated"}[r["target_met"]]
+        lines.append(
+            f"| {r['method']} | `{r['policy']}` | {budget} | {r['counterpart']} | "
+            f"{score or '–'} | {success or '–'} | {target} |"
+        )
+    lines += [
+        "",
+        "°: the 95 % interval of that difference includes zero. "
+        + "; ".join(f"{m}: not trained ({why})" for m, why in NOT_TRAINED.items())
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("results", type=Path, nargs="+", help="results files (baselines, policies)")
     ap.add_argument("--paper2", type=Path, default=ROOT / "benchmarks/data/paper_table2.csv")
     ap.add_argument("--paper3", type=Path, default=ROOT / "benchmarks/data/paper_table3.csv")
     ap.add_argument("--out", type=Path, default=ROOT / "results/tables", help="output directory")
+    ap.add_argument(
+        "--policies",
+        type=Path,
+        default=ROOT / "results/policies",
+        help="the published policies' budgets (NAME.json)",
+    )
     args = ap.parse_args(argv)
     from barn_report import load, read_paper
     from bench_io import write_result
@@ -206,6 +311,11 @@ def main(argv: list[str] | None = None) -> int:
     text = paired_markdown(pairs)
     atomic_write_text(args.out / "paired_barn.md", text + "\n")
     write_result(args.out / "paired_barn.json", {"benchmark": "paper_tables", "paired": pairs})
+    print(text)
+    rows = trained(pairs, args.policies)
+    text = trained_markdown(rows)
+    atomic_write_text(args.out / "trained_barn.md", text + "\n")
+    write_result(args.out / "trained_barn.json", {"benchmark": "paper_tables", "trained": rows})
     print(text)
     return 0
 

@@ -46,7 +46,23 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     results = tmp_path / "runs.jsonl"
     results.write_text("\n".join(lines) + "\n")
     out = tmp_path / "tables"
-    assert paper_tables.main([str(results), "--out", str(out)]) == 0
+    policies = tmp_path / "policies"
+    policies.mkdir()
+    (policies / "adp.json").write_text(
+        json.dumps(
+            {
+                "policy": "results/policies/adp.pt",
+                "method": "ADP",
+                "plant": "barn",
+                "updates": 1234,
+                "wall_s": 600,
+                "sessions": 1,
+            }
+        )  # fmt: skip
+    )
+    (policies / "ideal-adp.json").write_text(json.dumps({"method": "ADP-Unc", "plant": "ideal"}))
+    args = [str(results), "--out", str(out), "--policies", str(policies)]
+    assert paper_tables.main(args) == 0
 
     t2 = {r["method"]: r for r in json.loads((out / "table2_vs_paper.json").read_text())["rows"]}
     assert t2["DDP"]["ours"]["success"] == 75.0  # 1 of the 4 hard worlds in the table fails
@@ -78,9 +94,30 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     row = [x for x in md.splitlines() if x.startswith("| ADP − DDP | hard50 |")][0]
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[6].startswith("+25.00 [") and cells[7] == "1.0000" and cells[8] == "1 / 0"
-    assert "Ours: 4 runs per world, the 1 best and 1 worst dropped." in (
-        out / "table2_vs_paper.md"
-    ).read_text()
+    assert (
+        "Ours: 4 runs per world, the 1 best and 1 worst dropped."
+        in (out / "table2_vs_paper.md").read_text()
+    )
+
+    # The status of each trained method: ADP is published and evaluated at one speed only (the
+    # target needs all three); ADP-Unc has runs but no published barn policy; the others none.
+    rows = {r["method"]: r for r in json.loads((out / "trained_barn.json").read_text())["trained"]}
+    assert list(rows) == [
+        "DWA-ADP",
+        "MPPI-ADP",
+        "Log-MPPI-ADP",
+        "ADP",
+        "ADP-Unc",
+        "ADP-Inc",
+        "ADP-25",
+    ]
+    assert rows["ADP"]["updates"] == 1234 and rows["ADP"]["target_met"] is None
+    assert rows["ADP"]["test"][0]["success_diff"] == 100.0 / 8
+    assert rows["ADP-Unc"]["policy"] is None and rows["DWA-ADP"]["test"] == []
+    md = (out / "trained_barn.md").read_text()
+    assert "| ADP | `results/policies/adp.pt` | 1,234 updates, 10.0 min, 1 session | DDP |" in md
+    assert "| ADP-25 | – | not yet | DDP | – | – | – |" in md
+    assert "ADP-125: not trained" in md
 
 
 @pytest.mark.filterwarnings("ignore::adp.evaluation.records.ResultsWarning")
@@ -93,3 +130,36 @@ def test_no_ablation_runs_yet_gives_an_empty_table_iii(tmp_path: Path) -> None:
     assert len(rows) == 7 and all(r["ours"] is None for r in rows)
     assert "Ours: no runs yet." in (out / "table3_vs_paper.md").read_text()
     assert json.loads((out / "paired_barn.json").read_text())["paired"] == []
+
+
+def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / "mppi-adp.json").write_text(
+        json.dumps(
+            {
+                "policy": "p.pt",
+                "method": "MPPI-ADP",
+                "plant": "barn",
+                "updates": 1,
+                "wall_s": 60,
+                "sessions": 2,
+            }
+        )  # fmt: skip
+    )
+
+    def pair(speed: float, score_lo: float, success: float) -> dict:
+        return {"method": "MPPI-ADP", "counterpart": "MPPI-DDP", "worlds": "test",
+                "max_speed": speed, "score": {"mean_diff": 0.05, "ci": [score_lo, 0.1]},
+                "success_pct": {"mean_diff": success, "ci": [-1.0, 2.0]}}  # fmt: skip
+
+    def met(pairs: list[dict]) -> bool | None:
+        (row,) = [r for r in paper_tables.trained(pairs, tmp_path) if r["method"] == "MPPI-ADP"]
+        return row["target_met"]
+
+    good = [pair(s, 0.01, 1.0) for s in (1.0, 1.5, 2.0)]
+    assert met(good) is True
+    assert met(good[:2] + [pair(2.0, -0.01, 1.0)]) is False  # the score interval crosses zero
+    assert met(good[:2] + [pair(2.0, 0.01, 0.0)]) is False  # a tie in success
+    assert met(good + [{**good[0], "worlds": "hard50", "score": {"mean_diff": 0, "ci": [-1, 1]}}])
+    assert met(good[:2]) is None  # not evaluated at every speed
