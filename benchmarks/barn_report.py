@@ -208,6 +208,63 @@ def score_convention(
     return out
 
 
+def score_losses(records: list[Any]) -> list[dict[str, Any]]:
+    """Per (row, speed) over all its runs (untrimmed): how far the mean score falls below the
+    maximum 0.5, split into what the failed runs lose (0.5 each) and what the successful runs
+    slower than twice the optimal time lose (0.5 - OT / AT each), with the share of successful
+    runs beyond 2 OT and their AT / OT (median, 90th percentile)."""
+    import numpy as np
+
+    from adp.evaluation.method_names import ordered_methods
+
+    cells: dict[tuple[str, float], list[Any]] = {}
+    for r in records:
+        cells.setdefault((r.row, round(float(r.max_speed), 6)), []).append(r)
+    order = {m: i for i, m in enumerate(ordered_methods({m for m, _ in cells}))}
+    out = []
+    for (m, s), runs in sorted(cells.items(), key=lambda kv: (order[kv[0][0]], kv[0][1])):
+        n = len(runs)
+        ok = [r for r in runs if r.success]
+        ratio = np.array([r.time_s / r.optimal_time_s for r in ok])
+        out.append(
+            {
+                "method": m,
+                "max_speed": s,
+                "runs": n,
+                "score": sum(r.score for r in runs) / n,
+                "lost_to_failures": 0.5 * (n - len(ok)) / n,
+                "lost_to_slow_successes": sum(0.5 - r.score for r in ok) / n,
+                "successes_beyond_2ot": float((ratio > 2.0).mean()) if len(ok) else None,
+                "at_over_ot_median": float(np.median(ratio)) if len(ok) else None,
+                "at_over_ot_p90": float(np.percentile(ratio, 90)) if len(ok) else None,
+            }
+        )
+    return out
+
+
+def losses_markdown(rows: list[dict[str, Any]]) -> list[str]:
+    lines = [
+        "**Where the score goes** (barn robot, all runs of each method, untrimmed): below the "
+        "maximum 0.5, what the failed runs lose (0.5 each) and what the successful runs "
+        "slower than twice the optimal time lose (0.5 − OT / AT each); the share of "
+        "successful runs beyond 2 OT, and their AT / OT",
+        "",
+        "| Method | m/s | runs | score | lost to failures | lost to slow successes | "
+        "successes beyond 2 OT | AT / OT median | p90 |",
+        "|:--|--:|--:|--:|--:|--:|--:|--:|--:|",
+    ]
+    for r in rows:
+        beyond = r["successes_beyond_2ot"]
+        lines.append(
+            f"| {r['method']} | {r['max_speed']:.1f} | {r['runs']} | {r['score']:.4f} "
+            f"| {r['lost_to_failures']:.4f} | {r['lost_to_slow_successes']:.4f} "
+            f"| {'–' if beyond is None else f'{100 * beyond:.1f} %'} "
+            f"| {_fmt(r['at_over_ot_median'], 2)} | {_fmt(r['at_over_ot_p90'], 2)} |"
+        )
+    lines.append("")
+    return lines
+
+
 def _fmt(v: float | None, digits: int) -> str:
     return "–" if v is None or math.isnan(v) else f"{v:.{digits}f}"
 
@@ -219,6 +276,7 @@ def markdown(
     lat: dict[str, dict[str, float]],
     pairs: list[dict[str, Any]],
     convention: list[dict[str, Any]] | None = None,
+    losses: list[dict[str, Any]] | None = None,
 ) -> str:
     speeds = sorted({s for _, s in barn})
     from adp.evaluation.method_names import ordered_methods
@@ -286,6 +344,8 @@ def markdown(
         lines.append("")
     if convention:
         lines += convention_markdown(convention)
+    if losses:
+        lines += losses_markdown(losses)
     return "\n".join(lines)
 
 
@@ -378,7 +438,8 @@ def main(argv: list[str] | None = None) -> int:
     lat = latency(barn_records)
     pairs = uniform_vs_ddp(barn_records, sorted({s for _, s in barn}))
     convention = score_convention(paper, barn, barn_records)
-    text = markdown(paper, barn, ideal, lat, pairs, convention)
+    losses = score_losses(barn_records)
+    text = markdown(paper, barn, ideal, lat, pairs, convention, losses)
     from bench_io import write_result
 
     from adp.fileio import atomic_write_text
@@ -400,6 +461,7 @@ def main(argv: list[str] | None = None) -> int:
             "latency_ms": lat,
             "uniform_vs_ddp": pairs,
             "score_convention": convention,
+            "score_losses": losses,
         },
     )
     return 0

@@ -122,6 +122,13 @@ def test_score_convention_rescores_with_ot_at_the_run_speed(tmp_path: Path) -> N
     assert "| DDP | 1.5 | 0.298 | 0.289 | – | – | – |" in md  # every paper row is listed
     assert "| DDP | 1.0 | 0.473 | 0.477 | 0.333 | 0.500 | 0.500 |" in md
     assert "ours stay up to 0.167 below the bound" in md  # 0.5 - 1/3 at 2 m/s
+    # where the score goes: every run succeeds in 15 s, 3 OT: each loses 0.5 - 1/3
+    losses = {r["max_speed"]: r for r in json.loads(out.with_suffix(".json").read_text())[
+        "score_losses"] if r["method"] == "DDP"}  # fmt: skip
+    assert losses[1.0]["lost_to_failures"] == 0.0 and losses[1.0]["runs"] == 3
+    assert abs(losses[1.0]["lost_to_slow_successes"] - (0.5 - 1 / 3)) < 1e-12
+    assert losses[2.0]["successes_beyond_2ot"] == 1.0 and losses[2.0]["at_over_ot_p90"] == 3.0
+    assert "| DDP | 1.0 | 3 | 0.3333 | 0.0000 | 0.1667 | 100.0 % | 3.00 | 3.00 |" in md
 
 
 def test_a_mistyped_paper_table_names_its_file_line_and_column(tmp_path: Path) -> None:
