@@ -38,19 +38,22 @@ COLUMNS = (
 
 def read_paper(path: Path) -> dict[tuple[str, float], dict[str, float]]:
     """A paper table typed into a CSV (benchmarks/data/paper_table*.csv; lines starting with #
-    are comments): (method, max speed) -> column -> value.  A cell that is not a number, a
+    are comments, blank lines are skipped): (method, max speed) -> column -> value.  A cell that is not a number, a
     short row or a row given twice is a SystemExit naming the file, line and column."""
     numbered = [
         (n, line)
         for n, line in enumerate(path.read_text().splitlines(), 1)
-        if not line.startswith("#")
+        if line.strip() and not line.startswith("#")
     ]
     if not numbered:
         raise SystemExit(f"{path}: no header line")
     reader = csv.reader(line for _, line in numbered)
     header = next(reader)
     if header[:2] != ["method", "max_speed"]:
-        raise SystemExit(f"{path}:{numbered[0][0]}: the header must start method,max_speed")
+        raise SystemExit(
+            f"{path}:{numbered[0][0]}: the header must start method,max_speed, got "
+            f"{','.join(header)!r}"
+        )
     out: dict[tuple[str, float], dict[str, float]] = {}
     for (n, _), cells in zip(numbered[1:], reader, strict=True):
         if len(cells) != len(header):
@@ -211,8 +214,9 @@ def score_convention(
 def score_losses(records: list[Any]) -> list[dict[str, Any]]:
     """Per (row, speed) over all its runs (untrimmed): how far the mean score falls below the
     maximum 0.5, split into what the failed runs lose (0.5 each) and what the successful runs
-    slower than twice the optimal time lose (0.5 - OT / AT each), with the share of successful
-    runs beyond 2 OT and their AT / OT (median, 90th percentile)."""
+    slower than twice the optimal time lose (0.5 minus their score: OT / AT, at least 0.125),
+    with the share of successful runs beyond 2 OT and their AT / OT (median, 90th
+    percentile)."""
     import numpy as np
 
     from adp.evaluation.method_names import ordered_methods
@@ -246,7 +250,8 @@ def losses_markdown(rows: list[dict[str, Any]]) -> list[str]:
     lines = [
         "**Where the score goes** (barn robot, all runs of each method, untrimmed): below the "
         "maximum 0.5, what the failed runs lose (0.5 each) and what the successful runs "
-        "slower than twice the optimal time lose (0.5 − OT / AT each); the share of "
+        "slower than twice the optimal time lose (0.5 minus their score, OT / AT down to "
+        "0.125); the share of "
         "successful runs beyond 2 OT, and their AT / OT",
         "",
         "| Method | m/s | runs | score | lost to failures | lost to slow successes | "

@@ -178,12 +178,19 @@ NOT_TRAINED = {
 }
 
 
-def trained(pairs: list[dict[str, Any]], policies: Path) -> list[dict[str, Any]]:
+TARGET_SPEEDS = (1.0, 1.5, 2.0)
+"""The speeds at which issue 15's target must hold."""
+
+
+def trained(
+    pairs: list[dict[str, Any]], policies: Path, records: list[Any] | None = None
+) -> list[dict[str, Any]]:
     """Issue 15's trained methods, one row each: its published policy and training budget
     (``results/policies/*.json`` of the barn plant) and, from `pairs` (``paired``), its
     difference from its DDP counterpart on the test worlds at each speed, and whether it
     meets the issue's target there: ahead in success and in score, the score's interval
-    above zero, at every speed."""
+    above zero, at every speed of ``TARGET_SPEEDS``.  A row whose evaluated runs (in
+    `records`) are of another checkpoint version than the published one is marked stale."""
     import json
 
     from adp.evaluation.tables import ABLATION_ALIASES
@@ -203,8 +210,16 @@ def trained(pairs: list[dict[str, Any]], policies: Path) -> list[dict[str, Any]]
         tests = [p for p in pairs if p["method"] == method and p["worlds"] == "test"]
         info = published.get(method)
         met = None
-        if len(tests) == 3:
-            met = all(p["score"]["ci"][0] > 0 and p["success_pct"]["mean_diff"] > 0 for p in tests)
+        if {round(p["max_speed"], 6) for p in tests} >= set(TARGET_SPEEDS):
+            met = all(
+                p["score"]["ci"][0] > 0 and p["success_pct"]["mean_diff"] > 0
+                for p in tests
+                if round(p["max_speed"], 6) in TARGET_SPEEDS
+            )
+        evaluated = sorted({r.policy_version for r in records or () if r.row == method} - {None})
+        stale = (
+            info is not None and bool(evaluated) and evaluated != [info.get("checkpoint_version")]
+        )
         rows.append(
             {
                 "method": method,
@@ -223,20 +238,25 @@ def trained(pairs: list[dict[str, Any]], policies: Path) -> list[dict[str, Any]]
                     }
                     for p in tests
                 ],
-                "target_met": met,
+                "target_met": None if stale else met,
+                "evaluated_versions": evaluated,
+                "stale": stale,
             }
         )
     return rows
 
 
 def trained_markdown(rows: list[dict[str, Any]]) -> str:
+    shown = sorted({p["max_speed"] for r in rows for p in r["test"]}) or list(TARGET_SPEEDS)
+    speeds = " / ".join(f"{s:.1f}" for s in shown)
     lines = [
         "**Issue 15's trained policies on the barn robot**, each against its DDP counterpart "
         "on the 225 test worlds (paired per world, `paired_barn.md`); target: ahead in "
-        "success and in score at 1.0, 1.5 and 2.0 m/s, the score's interval above zero",
+        "success and in score at "
+        + ", ".join(f"{s:.1f}" for s in TARGET_SPEEDS[:-1])
+        + f" and {TARGET_SPEEDS[-1]:.1f} m/s, the score's interval above zero",
         "",
-        "| Method | policy | trained | vs | score Δ 1.0 / 1.5 / 2.0 | success Δ (points) | "
-        "target |",
+        f"| Method | policy | trained | vs | score Δ {speeds} | success Δ (points) | target |",
         "|:--|:--|:--|:--|:--|:--|:--|",
     ]
 
@@ -254,6 +274,9 @@ def trained_markdown(rows: list[dict[str, Any]]) -> str:
         score = " / ".join(f"{p['score_diff']:+.3f}{mark(*p['score_ci'])}" for p in r["test"])
         success = " / ".join(f"{p['success_diff']:+.2f}{mark(*p['success_ci'])}" for p in r["test"])
         target = {True: "met", False: "missed", None: "not evaluated"}[r["target_met"]]
+        if r["stale"]:
+            versions = ", ".join(map(str, r["evaluated_versions"]))
+            target = f"stale: the runs are of version {versions}, not the published one"
         lines.append(
             f"| {r['method']} | `{r['policy']}` | {budget} | {r['counterpart']} | "
             f"{score or '–'} | {success or '–'} | {target} |"
@@ -312,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(args.out / "paired_barn.md", text + "\n")
     write_result(args.out / "paired_barn.json", {"benchmark": "paper_tables", "paired": pairs})
     print(text)
-    rows = trained(pairs, args.policies)
+    rows = trained(pairs, args.policies, records)
     text = trained_markdown(rows)
     atomic_write_text(args.out / "trained_barn.md", text + "\n")
     write_result(args.out / "trained_barn.json", {"benchmark": "paper_tables", "trained": rows})

@@ -27,11 +27,14 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
-from workcopy import open_copy, pack
+from workcopy import check_copy, open_copy, pack
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "policies"
+EVAL = ROOT / "results" / "eval"
+"""Where benchmarks/policies.sh puts each published policy's test runs (NAME.jsonl.gz)."""
 HELDOUT_IDS = "2,85,113,126,157,162,190,199,210,213,294,295"
 """The fixed training worlds of every policy's checkpoint panel (README, Trained policies)."""
 HELDOUT_SPEEDS = "1.5,2.0"
@@ -96,7 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     from adp.config import load_config
 
     checkpoint = run / "checkpoints" / latest["file"]
-    version = load_policy(checkpoint)[1].version
+    meta = load_policy(checkpoint)[1]
+    version = meta.version
+    _check_evaluated(name, args.method, meta)
     spent = budget(run, args.gap, version)
     cfg = load_config(run / "config.yaml")
     device = _learner_device(run)
@@ -133,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     packed = OUT / f"{name}_heldout.jsonl.gz"
     if not args.skip_curves:
         _check_heldout(packed, heldout, run)
+        check_copy(packed, heldout)
     from adp.fileio import atomic_write_bytes, atomic_write_json
 
     OUT.mkdir(parents=True, exist_ok=True)
@@ -178,6 +184,35 @@ def _learner_device(run: Path) -> str:
             if len(words) > 2 and words[1] == "device":
                 found = words[2]
     return found
+
+
+def _check_evaluated(name: str, method: str, meta: Any) -> None:
+    """The test runs already under results/eval/NAME.* must be of the checkpoint about to be
+    published as NAME.pt (the same version, and publication time where recorded): a new
+    policy published over evaluated results would stand beside numbers that are not its own
+    (benchmarks/policies.sh and adp eval would refuse to go on, but only after NAME.pt had
+    been replaced)."""
+    from adp.evaluation.results_file import read_records
+
+    base = EVAL / name
+    for path in (Path(f"{base}.jsonl"), Path(f"{base}.jsonl.gz")):
+        if not path.exists():
+            continue
+        held = {
+            (r.policy_version, r.policy_created_unix)
+            for r in read_records(path)
+            if r.method == method and r.label is None
+        }
+        if any(v != meta.version or (c is not None and c != meta.created_unix) for v, c in held):
+            versions = ", ".join(sorted({str(v) for v, _ in held}))
+            raise SystemExit(
+                f"{path} holds the test runs of {method} version {versions}, and the checkpoint "
+                f"to publish as results/policies/{name}.pt is version {meta.version} "
+                f"(published at unix time {meta.created_unix:.3f}): move "
+                f"results/eval/{name}.jsonl.gz, results/eval/{name}.jsonl and "
+                f"results/eval/{name}_vs_* away first, so that the new policy is evaluated from "
+                "scratch"
+            )
 
 
 def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:

@@ -27,6 +27,6 @@ main() {
         "--source \"$SOURCE\""
 }
 
-# The body is a function, so that an edit of this file while it runs (hours) does not change
-# what runs.
-main "$@"
+# The body is a function, called and followed by exit on one line that bash reads whole
+# before it runs: an edit of this file while it runs (hours) does not change what runs.
+main "$@"; exit

@@ -9,7 +9,8 @@ committed file when there is none, and otherwise checks that the working copy is
 file plus runs appended to it: after a pull or a checkout brought another committed file, an
 old working copy would be evaluated on and then packed over the new file, losing its runs.
 ``pack`` writes the gzip atomically (a temporary renamed into place; no timestamp in the
-header, so the same runs give the same bytes). ``benchmarks/policies.sh`` and
+header, so the same runs give the same bytes; a committed file that already holds them is
+left alone). ``benchmarks/policies.sh``, ``benchmarks/baselines.sh`` and
 ``benchmarks/publish_policy.py`` (the held-out runs of the curves) use both.
 """
 
@@ -33,6 +34,13 @@ def open_copy(packed: Path, work: Path) -> None:
         with gzip.open(packed, "rb") as src, atomic_open(work, "wb") as dst:
             shutil.copyfileobj(src, dst)
         return
+    check_copy(packed, work)
+
+
+def check_copy(packed: Path, work: Path) -> None:
+    """SystemExit unless `work` (if it exists) is `packed` (if it exists) plus appended runs."""
+    if not (packed.exists() and work.exists()):
+        return
     with gzip.open(packed, "rb") as src, open(work, "rb") as have:
         while chunk := src.read(1 << 20):
             if have.read(len(chunk)) != chunk:
@@ -45,7 +53,13 @@ def open_copy(packed: Path, work: Path) -> None:
 
 
 def pack(work: Path, packed: Path) -> None:
-    """`work` gzipped into `packed` (level 9, no timestamp or name in the header), atomically."""
+    """`work` gzipped into `packed` (level 9, no timestamp or name in the header), atomically;
+    left as it is when it holds `work` already (a file packed by another gzip keeps its
+    bytes)."""
+    if packed.exists():
+        with gzip.open(packed, "rb") as have:
+            if have.read() == work.read_bytes():
+                return
     with (
         open(work, "rb") as src,
         atomic_open(packed, "wb") as handle,

@@ -17,9 +17,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 START = re.compile(r"<!-- include (\S+) -->")
 END = "<!-- end include -->"
-MARKER = re.compile(r"<!--\s*(end\s*)?include\b")
-"""Anything that looks like either marker; a line that matches this but neither exact form is
-an error (a mistyped end marker would otherwise let a block run on over the next one)."""
+MARKER = re.compile(r"\s*<!--\s*(end\s*)?include\b")
+"""A line that starts like either marker; one that matches this but neither exact form is an
+error (a mistyped end marker would otherwise let a block run on over the next one).  Prose
+that mentions a marker inside a line is left alone."""
 
 
 class BlockError(ValueError):
@@ -41,7 +42,7 @@ def sync(text: str, root: Path) -> tuple[str, list[str]]:
         if m is None:
             if line == END:
                 raise BlockError(f"line {i + 1}: {END} without an include before it")
-            if MARKER.search(line):
+            if MARKER.match(line):
                 raise BlockError(f"line {i + 1}: malformed include marker {line!r}")
             out.append(lines[i])
             i += 1
@@ -49,7 +50,7 @@ def sync(text: str, root: Path) -> tuple[str, list[str]]:
         path, first = m.group(1), i + 1
         j = first
         while j < len(lines) and lines[j].rstrip("\n") != END:
-            if START.fullmatch(lines[j].rstrip("\n")) or MARKER.search(lines[j]):
+            if START.fullmatch(lines[j].rstrip("\n")) or MARKER.match(lines[j]):
                 raise BlockError(
                     f"line {j + 1}: {lines[j].rstrip()!r} inside the block of {path} opened on "
                     f"line {first} (its {END} is missing or mistyped)"

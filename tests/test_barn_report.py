@@ -156,3 +156,16 @@ def test_a_ddp_counterpart_is_one_method() -> None:
     assert ddp_counterpart("Log-MPPI-ADP") == "Log-MPPI-DDP"
     with pytest.raises(ValueError, match="DDP has no learned schedule"):
         ddp_counterpart("DDP")
+
+
+def test_a_method_with_two_ddp_counterparts_is_refused(monkeypatch) -> None:
+    import dataclasses
+
+    import pytest
+
+    from adp import methods
+
+    twin = dataclasses.replace(methods.METHODS["MPPI-DDP"], name="MPPI-DDP2")
+    monkeypatch.setitem(methods.METHODS, "MPPI-DDP2", twin)
+    with pytest.raises(ValueError, match="MPPI-ADP: 2 methods with the DDP schedule on planner"):
+        methods.ddp_counterpart("MPPI-ADP")

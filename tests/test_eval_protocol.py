@@ -113,10 +113,11 @@ def test_duplicates_dropped_with_warning() -> None:
 
 def test_mixed_policies_warned() -> None:
     runs = [_success(0, 12.0, policy_version=1), _success(1, 12.0, policy_version=2)]
-    with pytest.warns(ResultsWarning, match="mixes runs of 2 policies"):
+    with pytest.warns(ResultsWarning, match="mixes runs of several policies: version 1"):
         summarize(runs)
 
 
+@pytest.mark.filterwarnings("ignore:worlds have different numbers of runs")
 def test_tables_and_comparisons_refuse_a_row_of_two_policies() -> None:
     from adp.evaluation.paired import compare
     from adp.evaluation.tables import build_table
@@ -132,9 +133,22 @@ def test_tables_and_comparisons_refuse_a_row_of_two_policies() -> None:
         with pytest.raises(ResultsError) as err:
             call()
         msg = str(err.value)
-        assert "row 'ADP' mixes runs of 2 policies" in msg
-        assert "version 1: 4 runs" in msg and "version 2: 4 runs" in msg
+        assert "row 'ADP' mixes runs of several policies" in msg
+        assert "version 1 (policies/adp.pt): 4 runs" in msg and "version 2" in msg
         assert "--label" in msg
+    # one checkpoint under two paths (its published copy) is one policy; the same version
+    # published twice (a policy trained again from scratch) is two
+    copy = [_success(s, 12.0, world_id=w, policy_version=1, policy_path="runs/a/policy-1.pt",
+                     policy_created_unix=5.0) for w in (0, 1) for s in (2, 3)]  # fmt: skip
+    same = [_success(r.seed, 12.0, world_id=r.world_id, policy_version=1, policy_created_unix=5.0)
+            for r in one]  # fmt: skip
+    build_table(same + copy + base, kind="main")
+    again = [_success(r.seed, 12.0, world_id=r.world_id, policy_version=1, policy_created_unix=9.0)
+             for r in other]  # fmt: skip
+    with pytest.raises(ResultsError, match="version 1 published at unix time 5.000: 4 runs"):
+        build_table(same + again + base, kind="main")
+    # a mixed row that the table does not show is not in the way
+    build_table(one + other + base, kind="main", methods=["DDP"])
     # the new version under its own label is a row of its own
     relabelled = [
         _success(r.seed, 12.0, world_id=r.world_id, policy_version=2, label="ADP v2") for r in other

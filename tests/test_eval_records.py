@@ -191,3 +191,17 @@ def test_file_errors_name_file_and_line(tmp_path: Path) -> None:
     path.write_bytes(good.encode() + b"\n\xff\xfe\n")
     with pytest.raises(ResultsError, match=rf"{path}:2: not valid UTF-8"):
         read_records(path)
+
+
+def test_a_policy_run_names_when_its_checkpoint_was_published() -> None:
+    rec = make_record(policy_created_unix=1766400000.25)
+    assert json.loads(rec.to_json())["policy_created_unix"] == 1766400000.25
+    assert RunRecord.from_json(rec.to_json()) == rec
+    # absent (older lines, methods without a checkpoint): left out of the line, read as None
+    plain = make_record()
+    assert "policy_created_unix" not in json.loads(plain.to_json())
+    assert RunRecord.from_json(plain.to_json()).policy_created_unix is None
+    with pytest.raises(RecordError, match="policy_created_unix.*finite number > 0"):
+        make_record(policy_created_unix=-1.0)
+    with pytest.raises(RecordError, match="policy_created_unix.*set while policy_path is null"):
+        make_record(policy_path=None, policy_version=None, policy_created_unix=5.0)

@@ -195,8 +195,8 @@ def test_eval_refuses_to_add_a_new_version_of_a_policy_to_its_old_runs(
     capsys.readouterr()
     assert main(args) != 0
     err = capsys.readouterr().err
-    assert f"{out} holds runs of {policy} version 1 as DWA-ADP" in err
-    assert "version 2 now" in err and "move the file away" in err
+    assert f"{out} holds runs of DWA-ADP from another policy (version 1)" in err
+    assert f"{policy} is version 2 published at" in err and "move the file away" in err
     assert out.read_bytes() == before  # nothing written
     # Under its own label the new version is another row, and may share the file.
     assert main([*args, "--label", "DWA-ADP v2"]) == 0
@@ -218,5 +218,22 @@ def test_eval_refuses_to_add_a_new_version_of_a_policy_to_its_old_runs(
     capsys.readouterr()
     assert main([*args, "--runs", "2"]) != 0
     err = capsys.readouterr().err
-    assert f"holds runs of {policy} version 1 as DWA-ADP from another checkpoint" in err
-    assert "trained again" in err and out.read_bytes() == before
+    assert "holds runs of DWA-ADP from another policy (version 1 published at unix time" in err
+    assert out.read_bytes() == before
+    # A live run evaluated through its run directory names another file at each version: the
+    # row is refused all the same; the same checkpoint under another path is the same policy.
+    out.unlink()
+    run_args = [a if a != str(policy) else str(other.path) for a in args]
+    assert main(run_args) == 0
+    assert main([*args, "--seed", "5"]) == 0  # policy.pt is a copy of that checkpoint
+    assert {r.policy_path for r in read_records(out)} == {
+        str(other.checkpoints_dir / "policy-000001.pt"),
+        str(policy),
+    }
+    publish_policy(
+        other.checkpoints_dir, actor, version=2, updates=0, transitions_seen=0,
+        config_hash=config_hash(cfg),
+    )  # fmt: skip
+    capsys.readouterr()
+    assert main(run_args) != 0
+    assert "from another policy (version 1)" in capsys.readouterr().err

@@ -163,3 +163,26 @@ def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed
     assert met(good[:2] + [pair(2.0, 0.01, 0.0)]) is False  # a tie in success
     assert met(good + [{**good[0], "worlds": "hard50", "score": {"mean_diff": 0, "ci": [-1, 1]}}])
     assert met(good[:2]) is None  # not evaluated at every speed
+    # runs of another version than the one published: stale, no verdict
+    from eval_support import make_record
+
+    (tmp_path / "mppi-adp.json").write_text(
+        json.dumps(
+            {
+                "policy": "p.pt",
+                "method": "MPPI-ADP",
+                "plant": "barn",
+                "updates": 1,
+                "wall_s": 60,
+                "sessions": 2,
+                "checkpoint_version": 8,
+            }
+        )  # fmt: skip
+    )
+    old = [make_record(method="MPPI-ADP", policy_version=7)]
+    (row,) = [r for r in paper_tables.trained(good, tmp_path, old) if r["method"] == "MPPI-ADP"]
+    assert row["stale"] and row["target_met"] is None
+    assert "stale: the runs are of version 7" in paper_tables.trained_markdown([row])
+    current = [make_record(method="MPPI-ADP", policy_version=8)]
+    (row,) = [r for r in paper_tables.trained(good, tmp_path, current) if r["method"] == "MPPI-ADP"]
+    assert not row["stale"] and row["target_met"] is True

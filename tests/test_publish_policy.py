@@ -138,3 +138,52 @@ def test_a_working_copy_goes_on_from_its_committed_file_and_no_other(tmp_path) -
     assert work.read_bytes() == b'{"run": 1}\n'
     with pytest.raises(SystemExit, match="no working copy"):
         workcopy.main(["pack", str(tmp_path / "none.jsonl"), str(packed)])
+
+
+def test_a_new_policy_is_not_published_over_the_test_runs_of_another(tmp_path, monkeypatch) -> None:
+    import gzip
+
+    from eval_support import make_record
+
+    from adp.checkpoints import load_policy
+
+    _fake_run(tmp_path / "run", gap=300.0)
+    out, evals = tmp_path / "policies", tmp_path / "eval"
+    evals.mkdir()
+    monkeypatch.setattr(publish_policy, "OUT", out)
+    monkeypatch.setattr(publish_policy, "EVAL", evals)
+    meta = load_policy(tmp_path / "run" / "checkpoints" / "policy-000005.pt")[1]
+    args = [str(tmp_path / "run"), "dbg", "ADP", "--source", "x", "--skip-curves"]
+
+    def evaluated(version: int, created: float | None) -> None:
+        rec = make_record(policy_path="results/policies/dbg.pt", policy_version=version,
+                          policy_created_unix=created)  # fmt: skip
+        (evals / "dbg.jsonl.gz").write_bytes(gzip.compress((rec.to_json() + "\n").encode()))
+
+    evaluated(4, None)  # the runs of the policy published before
+    with pytest.raises(SystemExit, match=r"dbg.jsonl.gz holds the test runs of ADP version 4"):
+        publish_policy.main(args)
+    assert not out.exists()
+    evaluated(5, meta.created_unix + 1.0)  # version 5 of another run
+    with pytest.raises(SystemExit, match="move .*dbg.jsonl.gz, .*dbg.jsonl and"):
+        publish_policy.main(args)
+    evaluated(5, meta.created_unix)  # this very checkpoint, published again: fine
+    assert publish_policy.main(args) == 0
+    assert (out / "dbg.pt").exists()
+
+
+def test_packing_leaves_a_committed_file_that_holds_the_runs_already(tmp_path) -> None:
+    import gzip
+
+    import workcopy
+
+    packed, work = tmp_path / "r.jsonl.gz", tmp_path / "r.jsonl"
+    work.write_bytes(b'{"run": 1}\n')
+    other_gzip = gzip.compress(work.read_bytes(), mtime=12345)  # e.g. GNU gzip's bytes
+    packed.write_bytes(other_gzip)
+    workcopy.pack(work, packed)
+    assert packed.read_bytes() == other_gzip
+    with open(work, "ab") as f:
+        f.write(b'{"run": 2}\n')
+    workcopy.pack(work, packed)
+    assert gzip.decompress(packed.read_bytes()) == work.read_bytes()

@@ -58,6 +58,8 @@ def test_a_block_naming_a_missing_file_fails_with_its_name(tmp_path: Path) -> No
         ("<!-- include t.md -->\nold\n", "line 1: the block of t.md has no <!-- end include -->"),
         ("prose\n<!-- end include -->\n", "line 2: <!-- end include --> without an include"),
         ("<!--include t.md -->\nold\n<!-- end include -->\n", "line 1: malformed include marker"),
+        # a marker that prose mentions inside a line is not one; a line that starts like one is
+        ("see `<!-- include PATH -->`\n  <!-- end  include -->\n", "line 2: malformed include"),
     ],
 )  # fmt: skip
 def test_a_malformed_block_changes_nothing_and_names_its_line(

@@ -183,23 +183,47 @@ def drop_duplicates(records: Iterable[RunRecord]) -> list[RunRecord]:
     return out
 
 
+def policy_mix(records: Iterable[RunRecord]) -> str | None:
+    """None if `records` come from one policy, else a description of the policies they mix.
+
+    One policy: one checkpoint version and at most one publication time among the records
+    that carry it (``policy_created_unix``; older lines have none).  The path is not part of
+    it: a checkpoint, its archived copy and its published copy under ``results/policies/``
+    are one policy, while a live run evaluated through its run directory names another file
+    at every version."""
+    records = list(records)
+    versions = Counter(r.policy_version for r in records)
+    created = Counter(r.policy_created_unix for r in records if r.policy_created_unix is not None)
+    if len(versions) > 1:
+        paths: dict[int | None, set[str | None]] = defaultdict(set)
+        for r in records:
+            paths[r.policy_version].add(r.policy_path)
+        return "; ".join(
+            f"version {v} ({', '.join(sorted(map(str, paths[v])))}): {n} runs"
+            for v, n in sorted(versions.items(), key=lambda kv: -1 if kv[0] is None else kv[0])
+        )
+    if len(created) > 1:
+        (v,) = versions
+        return "; ".join(
+            f"version {v} published at unix time {c:.3f}: {n} runs"
+            for c, n in sorted(created.items())
+        )
+    return None
+
+
 def check_one_policy_per_row(records: Iterable[RunRecord]) -> None:
-    """ResultsError if a row's runs come from more than one policy (path and version): a
+    """ResultsError if a row's runs come from more than one policy (:func:`policy_mix`): a
     table or a comparison would average different models in one row.  ``adp eval`` refuses
     to write such a file; this catches files put together by hand."""
-    policies: dict[str, dict[tuple[str | None, int | None], int]] = defaultdict(
-        lambda: defaultdict(int)
-    )
+    rows: dict[str, list[RunRecord]] = defaultdict(list)
     for r in records:
-        policies[r.row][(r.policy_path, r.policy_version)] += 1
-    for row, found in sorted(policies.items()):
-        if len(found) > 1:
-            listed = "; ".join(
-                f"{path} version {v}: {n} runs" for (path, v), n in sorted(found.items(), key=str)
-            )
+        rows[r.row].append(r)
+    for row, runs in sorted(rows.items()):
+        mix = policy_mix(runs)
+        if mix is not None:
             raise ResultsError(
-                f"row {row!r} mixes runs of {len(found)} policies ({listed}): keep one "
-                "policy's runs per row (or tell them apart with adp eval --label)"
+                f"row {row!r} mixes runs of several policies ({mix}): keep one policy's runs "
+                "per row (or tell them apart with adp eval --label)"
             )
 
 
@@ -213,17 +237,14 @@ def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
     by_world: dict[CellKey, dict[WorldKey, list[RunRecord]]] = defaultdict(
         lambda: defaultdict(list)
     )
-    policies: dict[CellKey, set[tuple[str | None, int | None]]] = defaultdict(set)
     for r in records:
-        cell = (r.row, r.max_speed)
-        by_world[cell][(r.world_dir, r.world_id)].append(r)
-        policies[cell].add((r.policy_path, r.policy_version))
+        by_world[(r.row, r.max_speed)][(r.world_dir, r.world_id)].append(r)
     out: dict[CellKey, CellSummary] = {}
     for cell, worlds in sorted(by_world.items()):
-        if len(policies[cell]) > 1:
-            listed = ", ".join(f"{p}@{v}" for p, v in sorted(policies[cell], key=str))
+        mix = policy_mix(r for runs in worlds.values() for r in runs)
+        if mix is not None:
             warnings.warn(
-                f"{cell[0]} at {cell[1]} m/s mixes runs of {len(policies[cell])} policies: {listed}",
+                f"{cell[0]} at {cell[1]} m/s mixes runs of several policies: {mix}",
                 ResultsWarning,
                 stacklevel=2,
             )

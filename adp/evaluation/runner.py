@@ -175,48 +175,48 @@ class Progress:
 
 def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], int]:
     """Runs of `plan` not yet in `out`, and how many are.  An EvaluationError if `out` holds
-    runs of another checkpoint at the same policy path in the same row and robot, another
-    version or the same version published at another time: a policy retrained and published
-    over the old one would otherwise be evaluated beside (or taken for) its predecessor, and
-    every table and comparison of that row would average the two models."""
+    runs of another policy in the plan's row (method and label) on the same robot: another
+    checkpoint version, or the same version published at another time
+    (``adp.evaluation.protocol.policy_mix``).  A policy retrained and published over the old
+    one, or a live run evaluated again at a newer version, would otherwise be evaluated beside
+    (or taken for) its predecessor, and every table and comparison of that row would average
+    the two models."""
     records = read_records(out) if Path(out).exists() else []
     done = {r.key() for r in records}
     policy_version, created = _policy_identity(plan)
     robot = plant_of(plan.env)
     if plan.policy is not None:
-        mine = [
+        row = [
             r
             for r in records
-            if r.policy_path == plan.policy
-            and r.method == plan.method
+            if r.method == plan.method
             and r.label == plan.label
             and (r.plant, r.compute_scale) == robot
         ]
-        others = sorted(
-            {r.policy_version for r in mine if r.policy_version != policy_version},
+        other_versions = sorted(
+            {r.policy_version for r in row if r.policy_version != policy_version},
             key=lambda v: -1 if v is None else v,
         )
-        if others:
-            raise EvaluationError(
-                f"{out} holds runs of {plan.policy} version "
-                f"{', '.join(str(v) for v in others)} as {plan.method}, and {plan.policy} is "
-                f"version {policy_version} now: one results file keeps one policy's runs per "
-                "row (move the file away, or evaluate into another --out or with --label)"
-            )
-        stale = {
+        other_times = {
             r.policy_created_unix
-            for r in mine
+            for r in row
             if r.policy_created_unix is not None
             and created is not None
             and r.policy_created_unix != created
         }
-        if stale:
+        if other_versions or other_times:
+            held = (
+                f"version {', '.join(str(v) for v in other_versions)}"
+                if other_versions
+                else f"version {policy_version} published at unix time {min(other_times):.3f}"
+            )
+            when = "" if created is None else f" published at {created:.3f}"
+            label = "" if plan.label is None else f" labelled {plan.label!r}"
             raise EvaluationError(
-                f"{out} holds runs of {plan.policy} version {policy_version} as {plan.method} "
-                f"from another checkpoint of that version (published at unix time "
-                f"{min(stale):.3f}, this one at {created:.3f}): the policy was trained again "
-                "and published under the same name; move the file away, or evaluate into "
-                "another --out or with --label"
+                f"{out} holds runs of {plan.method}{label} from another policy ({held}), and "
+                f"{plan.policy} is version {policy_version}{when}: one results file keeps one "
+                "policy's runs per row, so move the file away (and the committed .gz it was "
+                "made from), or evaluate into another --out or with another --label"
             )
     todo = []
     for w, s, seed in plan.tasks():

@@ -225,9 +225,9 @@ def build_table(
         records = _restrict_worlds(records, world_ids, world_ids_source)
 
     method_of = _row_methods(records)
-    check_one_policy_per_row(records)
     rows = _rows(records, kind, methods, method_of)
     records = [r for r in records if r.row in rows]
+    check_one_policy_per_row(records)  # of the rows shown
     speed_list = _speeds(records, speeds)
     wanted = set(speed_list)
     cells = {
