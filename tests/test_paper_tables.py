@@ -144,8 +144,9 @@ def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed
                 "updates": 1,
                 "wall_s": 60,
                 "sessions": 2,
+                "checkpoint_version": 8,
             }
-        )  # fmt: skip
+        )
     )
 
     def pair(speed: float, score_lo: float, success: float) -> dict:
@@ -163,22 +164,9 @@ def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed
     assert met(good[:2] + [pair(2.0, 0.01, 0.0)]) is False  # a tie in success
     assert met(good + [{**good[0], "worlds": "hard50", "score": {"mean_diff": 0, "ci": [-1, 1]}}])
     assert met(good[:2]) is None  # not evaluated at every speed
-    # runs of another version than the one published: stale, no verdict
+    # runs of another version than the one published (8): stale, no verdict
     from eval_support import make_record
 
-    (tmp_path / "mppi-adp.json").write_text(
-        json.dumps(
-            {
-                "policy": "p.pt",
-                "method": "MPPI-ADP",
-                "plant": "barn",
-                "updates": 1,
-                "wall_s": 60,
-                "sessions": 2,
-                "checkpoint_version": 8,
-            }
-        )  # fmt: skip
-    )
     old = [make_record(method="MPPI-ADP", policy_version=7)]
     (row,) = [r for r in paper_tables.trained(good, tmp_path, old) if r["method"] == "MPPI-ADP"]
     assert row["stale"] and row["target_met"] is None
