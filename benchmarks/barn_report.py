@@ -38,8 +38,9 @@ COLUMNS = (
 
 def read_paper(path: Path) -> dict[tuple[str, float], dict[str, float]]:
     """A paper table typed into a CSV (benchmarks/data/paper_table*.csv; lines starting with #
-    are comments, blank lines are skipped): (method, max speed) -> column -> value.  A cell that is not a number, a
-    short row or a row given twice is a SystemExit naming the file, line and column."""
+    are comments, blank lines are skipped): (method, max speed) -> column -> value.  A cell
+    that is not a number, a short row or a row given twice is a SystemExit naming the file,
+    line and column."""
     numbered = [
         (n, line)
         for n, line in enumerate(path.read_text().splitlines(), 1)
@@ -220,10 +221,11 @@ def score_losses(records: list[Any]) -> list[dict[str, Any]]:
     import numpy as np
 
     from adp.evaluation.method_names import ordered_methods
+    from adp.evaluation.tables import speed_key
 
     cells: dict[tuple[str, float], list[Any]] = {}
     for r in records:
-        cells.setdefault((r.row, round(float(r.max_speed), 6)), []).append(r)
+        cells.setdefault((r.row, speed_key(r.max_speed)), []).append(r)
     order = {m: i for i, m in enumerate(ordered_methods({m for m, _ in cells}))}
     out = []
     for (m, s), runs in sorted(cells.items(), key=lambda kv: (order[kv[0][0]], kv[0][1])):

@@ -192,19 +192,16 @@ def _check_evaluated(name: str, method: str, meta: Any) -> None:
     policy published over evaluated results would stand beside numbers that are not its own
     (benchmarks/policies.sh and adp eval would refuse to go on, but only after NAME.pt had
     been replaced)."""
+    from adp.evaluation.protocol import not_of_policy
     from adp.evaluation.results_file import read_records
 
     base = EVAL / name
     for path in (Path(f"{base}.jsonl"), Path(f"{base}.jsonl.gz")):
         if not path.exists():
             continue
-        held = {
-            (r.policy_version, r.policy_created_unix)
-            for r in read_records(path)
-            if r.method == method and r.label is None
-        }
-        if any(v != meta.version or (c is not None and c != meta.created_unix) for v, c in held):
-            versions = ", ".join(sorted({str(v) for v, _ in held}))
+        runs = [r for r in read_records(path) if r.method == method and r.label is None]
+        if not_of_policy(runs, meta.version, meta.created_unix):
+            versions = ", ".join(sorted({str(r.policy_version) for r in runs}))
             raise SystemExit(
                 f"{path} holds the test runs of {method} version {versions}, and the checkpoint "
                 f"to publish as results/policies/{name}.pt is version {meta.version} "

@@ -33,7 +33,7 @@ import numpy as np
 
 from adp.evaluation.protocol import check_one_policy_per_row, drop_duplicates, effective_time
 from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
-from adp.evaluation.tables import robot_note, speed_text
+from adp.evaluation.tables import robot_note, speed_key, speed_text
 
 FORMATS = ("md", "json", "csv")
 JSON_KIND = "adp.paired_comparison"
@@ -119,11 +119,6 @@ def row_name(record: RunRecord) -> str:
     return label if label is not None else record.method
 
 
-def _speed_key(speed: float) -> float:
-    # The tables' rounding: 1.5 from JSON and 1.5000000001 from a command line are one speed.
-    return round(float(speed), 6)
-
-
 def compare(
     records: Iterable[RunRecord],
     method: str,
@@ -168,7 +163,7 @@ def compare(
     for r in records:
         name = row_name(r)
         if name in (method, baseline):
-            cells[(name, _speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
+            cells[(name, speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
     robot = robot_note([r for r in records if row_name(r) in (method, baseline)])
     check_one_policy_per_row(r for r in records if row_name(r) in (method, baseline))
 
@@ -190,7 +185,7 @@ def compare(
                 f"{_speeds_text(speeds_a)}; {baseline}: {_speeds_text(speeds_b)})"
             )
     else:
-        chosen = sorted({_speed_key(s) for s in speeds})
+        chosen = sorted({speed_key(s) for s in speeds})
         if not chosen:
             raise ValueError("the list of speeds is empty")
 

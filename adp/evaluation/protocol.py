@@ -211,6 +211,24 @@ def policy_mix(records: Iterable[RunRecord]) -> str | None:
     return None
 
 
+def not_of_policy(
+    records: Iterable[RunRecord], version: int | None, created_unix: float | None
+) -> list[RunRecord]:
+    """The records that are not runs of the checkpoint with this version and publication
+    time (the identity of :func:`policy_mix`: another version, or a publication time that
+    both sides know and that differs)."""
+    return [
+        r
+        for r in records
+        if r.policy_version != version
+        or (
+            r.policy_created_unix is not None
+            and created_unix is not None
+            and r.policy_created_unix != created_unix
+        )
+    ]
+
+
 def check_one_policy_per_row(records: Iterable[RunRecord]) -> None:
     """ResultsError if a row's runs come from more than one policy (:func:`policy_mix`): a
     table or a comparison would average different models in one row.  ``adp eval`` refuses

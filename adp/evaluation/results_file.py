@@ -10,7 +10,8 @@ Owns the on-disk rules of ``results/eval/*.jsonl``:
 - :func:`read_records` returns every record; a truncated last line (no final newline) is
   ignored with a :class:`ResultsWarning`, any other bad line is a :class:`ResultsError` naming
   the file, the line number and the field.
-- :func:`recorded_keys` gives the runner the set of runs already done, to skip them on resume.
+- :func:`recorded_keys` gives the set of runs already in a file (the runner reads the records
+  themselves: it also checks which policy they are of).
 - A finished file may be committed gzip-compressed (``.jsonl.gz``): the readers take it as it
   is, the writer refuses it (appending needs the plain file).
 

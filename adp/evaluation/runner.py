@@ -25,6 +25,7 @@ from typing import Any, TextIO
 from adp.config.schema import ActionsConfig, Config, EnvConfig
 from adp.errors import EvaluationError
 from adp.evaluation.episode import Decision, make_env, plant_of, policy_source, run_episode
+from adp.evaluation.protocol import not_of_policy
 from adp.evaluation.records import RunKey, RunRecord
 from adp.evaluation.results_file import ResultsWriter, read_records
 from adp.evaluation.workers import WorkerPool
@@ -193,18 +194,13 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
             and r.label == plan.label
             and (r.plant, r.compute_scale) == robot
         ]
+        foreign = not_of_policy(row, policy_version, created)
         other_versions = sorted(
-            {r.policy_version for r in row if r.policy_version != policy_version},
+            {r.policy_version for r in foreign if r.policy_version != policy_version},
             key=lambda v: -1 if v is None else v,
         )
-        other_times = {
-            r.policy_created_unix
-            for r in row
-            if r.policy_created_unix is not None
-            and created is not None
-            and r.policy_created_unix != created
-        }
-        if other_versions or other_times:
+        other_times = {r.policy_created_unix for r in foreign if r.policy_created_unix is not None}
+        if foreign:
             held = (
                 f"version {', '.join(str(v) for v in other_versions)}"
                 if other_versions

@@ -109,7 +109,7 @@ class Table:
     notes: tuple[str, ...]
 
     def cell(self, method: str, speed: float) -> CellSummary | None:
-        return self.cells.get((method, _speed_key(speed)))
+        return self.cells.get((method, speed_key(speed)))
 
     def best(self, panel: Panel, metric: Metric, speed: float) -> set[str]:
         """Methods to print in bold in one column: the best printed value, if >= 2 rows have data."""
@@ -125,15 +125,16 @@ class Table:
         return {m for m, v in shown.items() if v == target}
 
 
-def _speed_key(speed: float) -> float:
-    # Speeds come from JSON and from the command line; rounding makes 1.5 and 1.5000000001 one speed.
+def speed_key(speed: float) -> float:
+    """A max speed as the tables group it: speeds come from JSON and from the command line,
+    and rounding makes 1.5 and 1.5000000001 one speed."""
     return round(float(speed), 6)
 
 
 def speed_text(speed: float) -> str:
     """``1.0``, ``1.5``, ``2.0`` as in the paper; more digits only where needed."""
     s = f"{speed:.1f}"
-    return s if float(s) == _speed_key(speed) else f"{_speed_key(speed):g}"
+    return s if float(s) == speed_key(speed) else f"{speed_key(speed):g}"
 
 
 def _family(method: str) -> str:
@@ -231,8 +232,8 @@ def build_table(
     speed_list = _speeds(records, speeds)
     wanted = set(speed_list)
     cells = {
-        (m, _speed_key(s)): c
-        for (m, s), c in summarize(r for r in records if _speed_key(r.max_speed) in wanted).items()
+        (m, speed_key(s)): c
+        for (m, s), c in summarize(r for r in records if speed_key(r.max_speed) in wanted).items()
     }
     for m in rows:
         if not any((m, s) in cells for s in speed_list):
@@ -363,12 +364,12 @@ def _rows(
 
 
 def _speeds(records: Sequence[RunRecord], speeds: Sequence[float] | None) -> list[float]:
-    present = sorted({_speed_key(r.max_speed) for r in records})
+    present = sorted({speed_key(r.max_speed) for r in records})
     if speeds is None:
         if not present:
             raise ResultsError("none of the selected methods has runs")
         return present
-    out = sorted({_speed_key(s) for s in speeds})
+    out = sorted({speed_key(s) for s in speeds})
     if not out:
         raise ResultsError("the list of speeds is empty")
     for s in out:
