@@ -9,7 +9,7 @@
 #    results/policies/NAME.*, with NOTE (default: the budget and this command) as its note;
 # 3. benchmarks/policies.sh NAME METHOD COUNTER RUNS 2: the 225 test worlds at 1.0, 1.5 and
 #    2.0 m/s against its DDP counterpart (resumes: runs already in results/eval/NAME.jsonl are
-#    kept), then the adaptation (traced again in full);
+#    kept), then the adaptation (traced again in full, or resumed after a stop);
 # 4. benchmarks/tables.sh: Tables I-III and their comparisons with the paper, and the README's
 #    included copies of them (scripts/readme_tables.py).
 # Each step is one of those scripts as it is, so the pipeline does nothing they do not.

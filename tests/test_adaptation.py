@@ -123,6 +123,7 @@ def test_adaptation_command_writes_decisions_summary_and_figure(
     printed = capsys.readouterr().out
     # The DDP schedule is the same everywhere: nothing adapts, and the verdict says so.
     assert "T constant" in printed and "fewer, coarser steps in the open): no" in printed
+
     def no_nan(text: str) -> None:
         raise AssertionError(f"{text} in the summary: not JSON")
 
@@ -136,3 +137,65 @@ def test_adaptation_command_writes_decisions_summary_and_figure(
     assert main(["adaptation", "--method", "DDP", "--worlds", str(generated_worlds),
                  "--out", str(out)]) == 2  # fmt: skip
     assert "DDP has a fixed schedule" in capsys.readouterr().err
+
+
+def test_a_stopped_or_crashed_tracing_goes_on_where_it_was(
+    generated_worlds, tmp_path, monkeypatch, capsys
+) -> None:
+    def cli(out, ids="0,1"):
+        return ["adaptation", "--method", "ADP", "--policy", "ddp", "--worlds",
+                str(generated_worlds), "--ids", ids, "--max-speed", "2.0", "--out", str(out)]  # fmt: skip
+
+    whole = tmp_path / "whole" / "ddp"
+    assert main(cli(whole)) == 0
+    # A stop signal before the first run: nothing traced, nothing written but the working file.
+    from adp.evaluation import run_cli
+
+    part = tmp_path / "part" / "ddp"
+    args = run_cli_args(cli(part))
+    assert run_cli._adaptation(args, [15]) == 0
+    assert "stopped by SIGTERM" in capsys.readouterr().err
+    trace = part.with_name("ddp" + adaptation.TRACE_SUFFIX)
+    assert trace.read_text() == "" and not part.with_name("ddp.json").exists()
+    # A crash after the first run is written: that run stays, the outputs are not written.
+    real, calls = adaptation.trace_line, []
+
+    def crash_on_second(*a):
+        calls.append(a)
+        if len(calls) == 2:
+            raise RuntimeError("killed")
+        return real(*a)
+
+    monkeypatch.setattr(adaptation, "trace_line", crash_on_second)
+    with pytest.raises(RuntimeError, match="killed"):
+        main(cli(part))
+    monkeypatch.setattr(adaptation, "trace_line", real)
+    assert len(trace.read_text().splitlines()) == 1 and not part.with_name("ddp.json").exists()
+    # A torn last line (a write cut short) is ignored; the other arguments' tracing is refused.
+    with trace.open("a") as f:
+        f.write('{"run": {"v"')
+    with pytest.warns(Warning, match="truncated last line"):
+        assert main(cli(part, ids="1,2")) == 2
+    err = capsys.readouterr().err
+    assert "holds 1 traced runs that this tracing does not ask for" in err and "#0 at 2" in err
+    # Run again: only the missing run is traced, and the outputs are the uninterrupted ones.
+    from adp.evaluation import runner
+
+    traced, real_task = [], runner._trace_task
+    monkeypatch.setattr(runner, "_trace_task", lambda t: traced.append(t) or real_task(t))
+    with pytest.warns(Warning, match="truncated last line"):
+        assert main(cli(part)) == 0
+    assert "1 of 2 runs already traced" in capsys.readouterr().err and len(traced) == 1
+    for suffix in (".jsonl.gz", ".json"):
+        assert (
+            part.with_name("ddp" + suffix).read_bytes()
+            == whole.with_name("ddp" + suffix).read_bytes()
+        )
+    assert not trace.exists()  # the working file goes once the outputs hold what it held
+
+
+def run_cli_args(argv: list[str]):
+    """The parsed arguments of an ``adp`` command line."""
+    from adp.cli import build_parser
+
+    return build_parser().parse_args(argv)

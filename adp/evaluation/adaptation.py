@@ -16,6 +16,10 @@ Outputs, from one prefix ``OUT``:
   quantity with free space (with a bootstrap interval over worlds, so a reader can tell a trend
   from noise);
 - ``OUT.png``: the figure, one panel per quantity against free space, one line per speed.
+
+While it runs, each traced run is appended to ``OUT.runs.jsonl`` (``TRACE_SUFFIX``) as it
+ends, so that a stopped or killed tracing goes on where it was when it is run again with the
+same arguments; that working file is removed once the three outputs are written.
 """
 
 from __future__ import annotations
@@ -32,7 +36,8 @@ import numpy as np
 
 from adp.errors import EvaluationError
 from adp.evaluation.episode import Decision
-from adp.evaluation.records import RunRecord
+from adp.evaluation.records import ResultsError, RunRecord
+from adp.evaluation.results_file import read_lines
 from adp.fileio import atomic_open
 
 BINS = 8
@@ -222,6 +227,43 @@ def verdict(summary: dict) -> list[str]:
 
 def _rho_text(rho: float | None) -> str:
     return "" if rho is None or not math.isfinite(rho) else f" (rho {rho:+.2f})"
+
+
+TRACE_SUFFIX = ".runs.jsonl"
+"""The working file of a tracing, OUT.runs.jsonl: one traced run per line, ``{"run": its
+record, "decisions": its decisions}`` at full precision, appended with ``ResultsWriter``'s
+rules (locked, fsynced, a torn last line ignored) and read back with :func:`read_traced`."""
+
+
+def trace_line(record: RunRecord, decisions: Sequence[Decision]) -> str:
+    """One line of the working file: `record` with its `decisions`."""
+    return json.dumps(
+        {"run": record.to_dict(), "decisions": [asdict(d) for d in decisions]},
+        separators=(",", ":"),
+    )
+
+
+def read_traced(path: Path) -> list[tuple[RunRecord, list[Decision]]]:
+    """The traced runs of a working file that ``trace_line`` lines were appended to; a bad
+    line is an EvaluationError naming the file and line."""
+    fields = Decision.__dataclass_fields__
+    out = []
+    for source, text in read_lines(path):
+        try:
+            data = json.loads(text)
+            record = RunRecord.from_dict(data["run"], source=source)
+            decisions = [
+                replace(
+                    Decision(**{k: d[k] for k in fields}), params=tuple(map(float, d["params"]))
+                )
+                for d in data["decisions"]
+            ]
+        except ResultsError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:  # JSONDecodeError is a ValueError
+            raise EvaluationError(f"{source}: not a traced run ({exc!r})") from None
+        out.append((record, decisions))
+    return out
 
 
 def write_rows(rows: Sequence[Row], path: Path) -> None:

@@ -10,6 +10,8 @@ Owns the on-disk rules of ``results/eval/*.jsonl``:
 - :func:`read_records` returns every record; a truncated last line (no final newline) is
   ignored with a :class:`ResultsWarning`, any other bad line is a :class:`ResultsError` naming
   the file, the line number and the field.
+- :func:`read_lines` applies the same reading rules to files of other line formats kept by a
+  :class:`ResultsWriter` (``append_line``): ``adp adaptation``'s traced runs.
 - :func:`recorded_keys` gives the set of runs already in a file (the runner reads the records
   themselves: it also checks which policy they are of).
 - A finished file may be committed gzip-compressed (``.jsonl.gz``): the readers take it as it
@@ -48,6 +50,14 @@ def read_records(path: str | os.PathLike[str]) -> list[RunRecord]:
     write: it is ignored with a :class:`ResultsWarning` (the next :class:`ResultsWriter`
     removes it).
     """
+    return [RunRecord.from_json(text, source=source) for source, text in read_lines(path)]
+
+
+def read_lines(path: str | os.PathLike[str]) -> list[tuple[str, str]]:
+    """The complete, non-blank lines of a file that :class:`ResultsWriter` appends to, each
+    with its ``file:line`` source, under :func:`read_records`' rules (a ``.gz`` read as it is,
+    a truncated last line ignored with a warning); for other line formats kept the same way
+    (``adp adaptation``'s traced runs)."""
     p = Path(path)
     try:
         data = p.read_bytes()
@@ -69,19 +79,18 @@ def read_records(path: str | os.PathLike[str]) -> list[RunRecord]:
             f"{p}:{len(lines) + 1}: ignoring a truncated last line ({len(tail)} bytes, "
             "an interrupted write)",
             ResultsWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
-    records = []
+    out = []
     for lineno, raw in enumerate(lines, start=1):
         if not raw.strip():
             continue
         source = f"{p}:{lineno}"
         try:
-            text = raw.decode("utf-8")
+            out.append((source, raw.decode("utf-8")))
         except UnicodeDecodeError:
             raise ResultsError(f"{source}: not valid UTF-8") from None
-        records.append(RunRecord.from_json(text, source=source))
-    return records
+    return out
 
 
 def recorded_keys(path: str | os.PathLike[str]) -> set[RunKey]:
@@ -127,7 +136,15 @@ class ResultsWriter:
             raise TypeError(
                 f"ResultsWriter.append: expected a RunRecord, got {type(record).__name__}"
             )
-        line = (record.to_json() + "\n").encode("utf-8")
+        self.append_line(record.to_json())
+
+    def append_line(self, text: str) -> None:
+        """Write ``text`` (one line of JSON, no newline in it) as one line and fsync it: the
+        same locked, whole-line append for a file of another line format (read back with
+        :func:`read_lines`)."""
+        if "\n" in text:
+            raise ValueError(f"ResultsWriter({self.path}).append_line: the text holds a newline")
+        line = (text + "\n").encode("utf-8")
         with self._lock:
             fd = self._require_open()
             try:

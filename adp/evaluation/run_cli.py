@@ -182,8 +182,15 @@ def _plan(args: argparse.Namespace, method: str, label: str | None = None) -> Ev
 
 
 def cmd_adaptation(args: argparse.Namespace) -> int:
+    # From the start, before the heavy imports: SLURM's time-limit signal may come early.
+    with stop_signals_noted() as early:
+        return _adaptation(args, early)
+
+
+def _adaptation(args: argparse.Namespace, early: list[int]) -> int:
     from adp.evaluation import adaptation
-    from adp.evaluation.runner import traced_runs
+    from adp.evaluation.results_file import ResultsWriter
+    from adp.evaluation.runner import StopRequest, pending, plan_keys, traced_runs
     from adp.methods import get_method
 
     try:
@@ -197,12 +204,45 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
     plan = _plan(args, method.name)
     prefix = Path(args.out)
     prefix.parent.mkdir(parents=True, exist_ok=True)
+    trace = prefix.with_name(prefix.name + adaptation.TRACE_SUFFIX)
+    # Runs traced before a stop or a crash: kept if they are this tracing's (the same runs of
+    # the same policy on the same robot; pending refuses another policy's), else refused.
+    earlier = (
+        {rec.key(): (rec, d) for rec, d in adaptation.read_traced(trace)} if trace.exists() else {}
+    )
+    todo, done = pending(plan, trace, [rec for rec, _ in earlier.values()])
+    keys = plan_keys(plan)
+    stray = [rec for key, (rec, _) in earlier.items() if key not in keys]
+    if stray:
+        rec = stray[0]
+        raise EvalError(
+            f"{trace} holds {len(stray)} traced runs that this tracing does not ask for "
+            f"(first: {rec.method} on world {rec.world_dir}#{rec.world_id} at "
+            f"{rec.max_speed:g} m/s, seed {rec.seed}, policy {rec.policy_path}): it is the "
+            "working file of a tracing with other arguments; finish that one, or remove the file"
+        )
+    runs = list(earlier.values())
     total = len(plan.tasks())
-    runs = []
-    for i, run in enumerate(traced_runs(plan, workers=args.workers), 1):
-        runs.append(run)
-        if i % 50 == 0 or i == total:
-            print(f"adaptation: {i}/{total} runs traced", file=sys.stderr)
+    if done:
+        print(
+            f"adaptation: {done} of {total} runs already traced in {trace}; "
+            f"tracing the other {len(todo)}",
+            file=sys.stderr,
+        )
+    stop = StopRequest(signal.Signals(early[0]).name if early else None)
+    with stop.installed(), ResultsWriter(trace) as writer:
+        for i, run in enumerate(traced_runs(plan, workers=args.workers, stop=stop, todo=todo), 1):
+            writer.append_line(adaptation.trace_line(*run))
+            runs.append(run)
+            if (done + i) % 50 == 0 or done + i == total:
+                print(f"adaptation: {done + i}/{total} runs traced", file=sys.stderr)
+    if len(runs) < total:
+        print(
+            f"adaptation: stopped by {stop.signal} after the runs in flight; {total - len(runs)} "
+            f"runs left, kept in {trace} (rerun with the same arguments to go on)",
+            file=sys.stderr,
+        )
+        return 0
     rows = adaptation.rows_of(runs)
     summary = adaptation.summarise(rows, method.action_mode)
     summary.update(
@@ -226,6 +266,7 @@ def cmd_adaptation(args: argparse.Namespace) -> int:
         f"{method.name} ({args.policy}): schedule and computation against free space, "
         f"{summary['plant']} plant, {summary['worlds']}",
     )
+    trace.unlink()  # the outputs hold what it held
     for line in summary["verdict"]:
         print(line)
     print(f"adaptation: wrote {prefix}.jsonl.gz, .json and .png", file=sys.stderr)
@@ -375,7 +416,9 @@ def register_adaptation(subparsers: argparse._SubParsersAction[argparse.Argument
         description="Run --runs runs per world and speed of an ADP method, trace every decision "
         "(free space in the scan, the chosen schedule, the planner's computation per cycle) and "
         "write OUT.jsonl.gz (the decisions), OUT.json (binned medians and rank correlations "
-        "with free space, bootstrap intervals over worlds) and OUT.png (the figure).",
+        "with free space, bootstrap intervals over worlds) and OUT.png (the figure). Each traced run "
+        "is kept in OUT.runs.jsonl as it ends: run again with the same arguments after a stop "
+        "or a crash, it traces only the runs that are missing.",
     )
     _add_runs(p, speeds=[1.0, 1.5, 2.0], runs=1)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")

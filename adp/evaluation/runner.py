@@ -174,15 +174,19 @@ class Progress:
             self.stream.write("\n")
 
 
-def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], int]:
-    """Runs of `plan` not yet in `out`, and how many are.  An EvaluationError if `out` holds
+def pending(
+    plan: EvalPlan, out: Path, records: Sequence[RunRecord] | None = None
+) -> tuple[list[tuple[int, float, int]], int]:
+    """Runs of `plan` not yet in `out` (or in `records`, read from `out` when None), and how
+    many are.  An EvaluationError if `out` holds
     runs of another policy in the plan's row (method and label) on the same robot: another
     checkpoint version, or the same version published at another time
     (``adp.evaluation.protocol.policy_mix``).  A policy retrained and published over the old
     one, or a live run evaluated again at a newer version, would otherwise be evaluated beside
     (or taken for) its predecessor, and every table and comparison of that row would average
     the two models."""
-    records = read_records(out) if Path(out).exists() else []
+    if records is None:
+        records = read_records(out) if Path(out).exists() else []
     done = {r.key() for r in records}
     policy_version, created = _policy_identity(plan)
     robot = plant_of(plan.env)
@@ -214,9 +218,16 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
                 "policy's runs per row, so move the file away (and the committed .gz it was "
                 "made from), or evaluate into another --out or with another --label"
             )
-    todo = []
-    for w, s, seed in plan.tasks():
-        key = RunKey(
+    todo = [task for key, task in plan_keys(plan).items() if key not in done]
+    return todo, len(plan.tasks()) - len(todo)
+
+
+def plan_keys(plan: EvalPlan) -> dict[RunKey, tuple[int, float, int]]:
+    """The RunKey of each run of `plan` (what its record's ``key()`` will be), in task order."""
+    policy_version, _ = _policy_identity(plan)
+    robot = plant_of(plan.env)
+    return {
+        RunKey(
             plan.method,
             plan.world_dir_name,
             w,
@@ -226,10 +237,9 @@ def pending(plan: EvalPlan, out: Path) -> tuple[list[tuple[int, float, int]], in
             policy_version,
             plan.label,
             *robot,
-        )
-        if key not in done:
-            todo.append((w, s, seed))
-    return todo, len(plan.tasks()) - len(todo)
+        ): (w, s, seed)
+        for w, s, seed in plan.tasks()
+    }
 
 
 def _policy_identity(plan: EvalPlan) -> tuple[int | None, float | None]:
@@ -309,11 +319,17 @@ def run_eval(
 
 
 def traced_runs(
-    plan: EvalPlan, *, workers: int = 1, stop: StopRequest | None = None
+    plan: EvalPlan,
+    *,
+    workers: int = 1,
+    stop: StopRequest | None = None,
+    todo: Sequence[tuple[int, float, int]] | None = None,
 ) -> Iterator[tuple[RunRecord, list[Decision]]]:
-    """Every run of `plan` (no results file) with its decisions, as they finish."""
+    """The runs `todo` of `plan` (default: all of them; no results file) with their
+    decisions, as they finish; a stop signal ends it after the runs in flight."""
     stop = stop if stop is not None else StopRequest()
-    yield from _results(plan, plan.tasks(), workers, stop, _trace_task)
+    tasks = plan.tasks() if todo is None else todo
+    yield from _results(plan, tasks, workers, stop, _trace_task)
 
 
 def _results(
