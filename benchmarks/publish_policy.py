@@ -214,22 +214,36 @@ def _check_evaluated(name: str, method: str, meta: Any) -> None:
 
 def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:
     """Held-out runs already published under this name must be of this run's checkpoints:
-    the curves average them by version, so another run's would mix in."""
+    the curves average them by version, so another run's would mix in.  Another run's are
+    told by their path, or, for a run trained again from scratch in the same directory, by
+    their checkpoints' publication time (``adp eval`` refuses those); lines written before
+    that time was recorded cannot be told apart, so they are refused too."""
     from adp.evaluation.results_file import read_records
 
     mine = run.resolve()
     for path in (heldout, packed):
         if not path.exists():
             continue
+        records = read_records(path)
         other = {
             r.policy_path
-            for r in read_records(path)
+            for r in records
             if r.policy_path is not None and not Path(r.policy_path).resolve().is_relative_to(mine)
         }
         if other:
             raise SystemExit(
                 f"{path}: held-out runs of another run's checkpoints ({sorted(other)[0]}, ...); "
                 "move the file away to publish this run under the same name"
+            )
+        undated = [
+            r for r in records if r.policy_path is not None and r.policy_created_unix is None
+        ]
+        if undated:
+            raise SystemExit(
+                f"{path}: {len(undated)} held-out runs (the first of checkpoint "
+                f"v{undated[0].policy_version}) carry no publication time, so they cannot be "
+                f"told from runs of {run}'s own checkpoints of the same versions; move the file "
+                "away to evaluate this run's checkpoints from scratch"
             )
 
 

@@ -127,3 +127,35 @@ def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) ->
     assert "TRAIN=0 bash benchmarks/pipeline.sh log-mppi-adp" in calls[0]  # the note says so
     assert all("--plant barn" in c for c in calls[1:9])
     assert "--baseline Log-MPPI-DDP" in calls[5] and "baselines_barn.jsonl.gz" in calls[5]
+
+
+def test_publishing_refuses_held_out_runs_it_cannot_tell_are_its_own(tmp_path) -> None:
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        import publish_policy
+    finally:
+        sys.path.remove(str(REPO / "benchmarks"))
+    from eval_support import make_record
+
+    from adp.evaluation.results_file import ResultsWriter
+
+    run = tmp_path / "runs" / "adp"
+    (run / "checkpoints" / "archive").mkdir(parents=True)
+    heldout, packed = tmp_path / "adp_heldout.jsonl", tmp_path / "adp_heldout.jsonl.gz"
+
+    def held(**fields) -> None:
+        with ResultsWriter(heldout) as w:
+            w.append(make_record(label="v3", policy_version=3, **fields))
+
+    mine = str(run / "checkpoints" / "archive" / "policy-3.pt")
+    held(policy_path=mine, policy_created_unix=1.5)
+    publish_policy._check_heldout(packed, heldout, run)  # this run's own, dated: kept
+    held(policy_path=mine)  # the same path and version, no publication time
+    with pytest.raises(SystemExit, match="1 held-out runs .* v3. carry no publication time"):
+        publish_policy._check_heldout(packed, heldout, run)
+    heldout.unlink()
+    held(policy_path=str(tmp_path / "runs" / "other" / "policy-3.pt"), policy_created_unix=1.5)
+    packed.write_bytes(gzip.compress(heldout.read_bytes()))
+    heldout.unlink()
+    with pytest.raises(SystemExit, match="another run's checkpoints"):
+        publish_policy._check_heldout(packed, heldout, run)
