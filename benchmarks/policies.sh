@@ -9,7 +9,8 @@
 # 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
 # world by world with COUNTERPART's runs in results/eval/baselines_PLANT.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
-# (and on the hard50 worlds, the same runs, into NAME_vs_COUNTERPART*_hard50.md), and traces
+# (and on the hard50 worlds, the same runs, into NAME_vs_COUNTERPART*_hard50.md; a planner's ADP,
+# e.g. MPPI-ADP, also against the planner with uniform dt, into NAME_vs_MPPI*), and traces
 # its choices against the clutter with `adp adaptation` (ADAPTATION=0 skips it)
 #
 # The runs are appended to the working copy results/eval/NAME.jsonl (benchmarks/workcopy.py:
@@ -49,6 +50,15 @@ main() {
     # Table II's worlds: the 50 hardest test worlds, from the same runs.
     "$adp" compare "$out" "$base" --method "$method" --baseline "$counter" --speeds "$speeds" \
         --plant "$plant" --split hard50 --out "results/eval/${name}_vs_${counter}${suffix}_hard50.md"
+    # A planner's ADP (DWA-ADP, MPPI-ADP, Log-MPPI-ADP) also against that planner with uniform
+    # dt, its other hand-made schedule, on the same runs: results/eval/NAME_vs_PLANNER*.{md,json}.
+    local uniform=${method%-ADP}
+    if [ "$uniform" != "$method" ]; then
+        for fmt in md json; do
+            "$adp" compare "$out" "$base" --method "$method" --baseline "$uniform" \
+                --speeds "$speeds" --plant "$plant" --out "results/eval/${name}_vs_${uniform}$suffix.$fmt"
+        done
+    fi
     # The adaptation (issue 15): every decision of one run per test world and speed (seed 0, the
     # evaluation's first run again, traced) into results/adaptation/NAME$SUFFIX.{jsonl.gz,json,png}.
     if [ "${ADAPTATION:-1}" = 1 ]; then

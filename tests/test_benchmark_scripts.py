@@ -69,6 +69,8 @@ def test_policies_sh_evaluates_packs_compares_and_traces(tmp_path) -> None:
         "compare",
         "compare",
         "compare",
+        "compare",
+        "compare",
         "adaptation",
     ]
     for k, c in enumerate(calls[:2], 1):
@@ -79,7 +81,10 @@ def test_policies_sh_evaluates_packs_compares_and_traces(tmp_path) -> None:
     assert calls[2].endswith("--out results/eval/dwa-adp_vs_DWA-DDP_barn.md")
     assert calls[3].endswith("--out results/eval/dwa-adp_vs_DWA-DDP_barn.json")
     assert "--split hard50" in calls[4] and calls[4].endswith("_barn_hard50.md")
-    assert calls[5].endswith("--out results/adaptation/dwa-adp_barn")
+    for c, fmt in zip(calls[5:7], ("md", "json"), strict=True):  # against uniform dt
+        assert "--method DWA-ADP --baseline DWA --speeds" in c
+        assert c.endswith(f"--out results/eval/dwa-adp_vs_DWA_barn.{fmt}")
+    assert calls[7].endswith("--out results/adaptation/dwa-adp_barn")
     work = tmp_path / "results" / "eval" / "dwa-adp.jsonl"
     packed = gzip.decompress((tmp_path / "results" / "eval" / "dwa-adp.jsonl.gz").read_bytes())
     assert packed == work.read_bytes() and len(packed.splitlines()) == 2
@@ -121,12 +126,14 @@ def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) ->
     kinds = [c.split()[0] if not c.startswith("python") else c.split()[1] for c in calls]
     assert kinds == [
         "benchmarks/publish_policy.py", "eval", "eval", "eval", "eval",
-        "compare", "compare", "compare", "adaptation", "tables.sh", "scripts/readme_tables.py",
+        "compare", "compare", "compare", "compare", "compare", "adaptation", "tables.sh",
+        "scripts/readme_tables.py",
     ]  # fmt: skip
     assert "runs/log-mppi-adp log-mppi-adp Log-MPPI-ADP" in calls[0]
     assert "TRAIN=0 bash benchmarks/pipeline.sh log-mppi-adp" in calls[0]  # the note says so
-    assert all("--plant barn" in c for c in calls[1:9])
+    assert all("--plant barn" in c for c in calls[1:11])
     assert "--baseline Log-MPPI-DDP" in calls[5] and "baselines_barn.jsonl.gz" in calls[5]
+    assert "--baseline Log-MPPI " in calls[8] and "log-mppi-adp_vs_Log-MPPI_barn.md" in calls[8]
 
 
 def test_publishing_refuses_held_out_runs_it_cannot_tell_are_its_own(tmp_path) -> None:
@@ -159,3 +166,15 @@ def test_publishing_refuses_held_out_runs_it_cannot_tell_are_its_own(tmp_path) -
     heldout.unlink()
     with pytest.raises(SystemExit, match="another run's checkpoints"):
         publish_policy._check_heldout(packed, heldout, run)
+
+
+@pytest.mark.parametrize("name,method", [("adp", "ADP"), ("adp-unc", "ADP-Unc")])
+def test_policies_sh_compares_only_a_planners_adp_with_uniform_dt(tmp_path, name, method) -> None:
+    log, env = _tree(tmp_path)
+    done = subprocess.run(
+        ["bash", "benchmarks/policies.sh", name, method, "DDP", "1", "1"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    compares = [c for c in _calls(log) if c.startswith("compare")]
+    assert len(compares) == 3 and all("--baseline DDP " in c for c in compares)
