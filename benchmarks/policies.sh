@@ -53,7 +53,12 @@ main() {
     # A planner's ADP (DWA-ADP, MPPI-ADP, Log-MPPI-ADP) also against that planner with uniform
     # dt, its other hand-made schedule, on the same runs: results/eval/NAME_vs_PLANNER*.{md,json}.
     local uniform=${method%-ADP}
-    if [ "$uniform" != "$method" ]; then
+    if [ "$uniform" = "$method" ]; then
+        :  # the standalone ADP and its ablations: DDP is their only hand-made schedule
+    elif ! "$py" -c 'import sys; from adp.evaluation.results_file import read_records as r
+sys.exit(not any(x.method == sys.argv[2] for x in r(sys.argv[1])))' "$base" "$uniform"; then
+        echo "policies.sh: $base holds no runs of $uniform: no comparison with uniform dt" >&2
+    else
         for fmt in md json; do
             "$adp" compare "$out" "$base" --method "$method" --baseline "$uniform" \
                 --speeds "$speeds" --plant "$plant" --out "results/eval/${name}_vs_${uniform}$suffix.$fmt"

@@ -242,8 +242,8 @@ def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:
             raise SystemExit(
                 f"{path}: {len(undated)} held-out runs (the first of checkpoint "
                 f"v{undated[0].policy_version}) carry no publication time, so they cannot be "
-                f"told from runs of {run}'s own checkpoints of the same versions; move the file "
-                "away to evaluate this run's checkpoints from scratch"
+                f"told from runs of {run}'s own checkpoints of the same versions; move {packed} "
+                f"and {heldout} away to evaluate this run's checkpoints from scratch"
             )
 
 

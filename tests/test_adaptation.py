@@ -153,7 +153,7 @@ def test_a_stopped_or_crashed_tracing_goes_on_where_it_was(
 
     part = tmp_path / "part" / "ddp"
     args = run_cli_args(cli(part))
-    assert run_cli._adaptation(args, [15]) == 0
+    assert run_cli._adaptation(args, [15]) == run_cli.STOPPED  # a script does not go on
     assert "stopped by SIGTERM" in capsys.readouterr().err
     trace = part.with_name("ddp" + adaptation.TRACE_SUFFIX)
     assert trace.read_text() == "" and not part.with_name("ddp.json").exists()
@@ -184,7 +184,7 @@ def test_a_stopped_or_crashed_tracing_goes_on_where_it_was(
     traced, real_task = [], runner._trace_task
     monkeypatch.setattr(runner, "_trace_task", lambda t: traced.append(t) or real_task(t))
     with pytest.warns(Warning, match="truncated last line"):
-        assert main(cli(part)) == 0
+        assert main(cli(part, ids="0,1,0")) == 0  # world 0 named twice is one world
     assert "1 of 2 runs already traced" in capsys.readouterr().err and len(traced) == 1
     for suffix in (".jsonl.gz", ".json"):
         assert (

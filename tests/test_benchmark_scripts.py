@@ -36,6 +36,13 @@ def _tree(tmp: Path) -> tuple[Path, dict[str, str]]:
     for name in ("policies.sh", "pipeline.sh", "adp_methods.sh", "workcopy.py"):
         shutil.copy(REPO / "benchmarks" / name, tmp / "benchmarks" / name)
     (tmp / "results" / "eval").mkdir(parents=True)
+    # the committed baselines, as far as policies.sh reads them: which methods they hold
+    from eval_support import make_record
+
+    lines = "".join(make_record(method=m).to_json() + "\n" for m in ("DWA", "DDP", "MPPI"))
+    (tmp / "results" / "eval" / "baselines_barn.jsonl.gz").write_bytes(
+        gzip.compress(lines.encode())
+    )
     stub = tmp / "adp-stub"
     stub.write_text(STUB)
     stub.chmod(0o755)
@@ -126,14 +133,14 @@ def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) ->
     kinds = [c.split()[0] if not c.startswith("python") else c.split()[1] for c in calls]
     assert kinds == [
         "benchmarks/publish_policy.py", "eval", "eval", "eval", "eval",
-        "compare", "compare", "compare", "compare", "compare", "adaptation", "tables.sh",
-        "scripts/readme_tables.py",
+        "compare", "compare", "compare", "adaptation", "tables.sh", "scripts/readme_tables.py",
     ]  # fmt: skip
     assert "runs/log-mppi-adp log-mppi-adp Log-MPPI-ADP" in calls[0]
     assert "TRAIN=0 bash benchmarks/pipeline.sh log-mppi-adp" in calls[0]  # the note says so
-    assert all("--plant barn" in c for c in calls[1:11])
+    assert all("--plant barn" in c for c in calls[1:9])
     assert "--baseline Log-MPPI-DDP" in calls[5] and "baselines_barn.jsonl.gz" in calls[5]
-    assert "--baseline Log-MPPI " in calls[8] and "log-mppi-adp_vs_Log-MPPI_barn.md" in calls[8]
+    # these baselines have no uniform-dt Log-MPPI: that comparison is left out, and said so
+    assert "holds no runs of Log-MPPI: no comparison with uniform dt" in done.stderr
 
 
 def test_publishing_refuses_held_out_runs_it_cannot_tell_are_its_own(tmp_path) -> None:

@@ -237,3 +237,13 @@ def test_eval_refuses_to_add_a_new_version_of_a_policy_to_its_old_runs(
     capsys.readouterr()
     assert main(run_args) != 0
     assert "from another policy (version 1)" in capsys.readouterr().err
+
+
+def test_a_plan_runs_each_world_and_speed_once() -> None:
+    from adp.evaluation.runner import EvalPlan, pending
+
+    plan = EvalPlan("DDP", Path("w"), "w", (0, 5, 0, 1), (1.0, 1, 2.0), runs=2)
+    assert plan.world_ids == (0, 5, 1) and plan.max_speeds == (1.0, 2.0)
+    assert len(plan.tasks()) == 3 * 2 * 2 == len(set(plan.tasks()))
+    todo, done = pending(plan, Path("no-such-file.jsonl"))
+    assert (len(todo), done) == (12, 0)

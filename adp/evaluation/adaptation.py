@@ -19,7 +19,9 @@ Outputs, from one prefix ``OUT``:
 
 While it runs, each traced run is appended to ``OUT.runs.jsonl`` (``TRACE_SUFFIX``) as it
 ends, so that a stopped or killed tracing goes on where it was when it is run again with the
-same arguments; that working file is removed once the three outputs are written.
+same arguments (a working file of other runs or of another policy is refused; one of other
+settings or code is not told apart); that working file is removed once the three outputs are
+written.
 """
 
 from __future__ import annotations

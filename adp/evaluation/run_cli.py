@@ -181,6 +181,11 @@ def _plan(args: argparse.Namespace, method: str, label: str | None = None) -> Ev
     )
 
 
+STOPPED = 75
+"""Exit status of ``adp adaptation`` stopped by a signal before it wrote its outputs
+(EX_TEMPFAIL: run it again to go on), so that a script does not go on without them."""
+
+
 def cmd_adaptation(args: argparse.Namespace) -> int:
     # From the start, before the heavy imports: SLURM's time-limit signal may come early.
     with stop_signals_noted() as early:
@@ -210,7 +215,13 @@ def _adaptation(args: argparse.Namespace, early: list[int]) -> int:
     earlier = (
         {rec.key(): (rec, d) for rec, d in adaptation.read_traced(trace)} if trace.exists() else {}
     )
-    todo, done = pending(plan, trace, [rec for rec, _ in earlier.values()])
+    todo, done = pending(
+        plan,
+        trace,
+        [rec for rec, _ in earlier.values()],
+        remedy=f"a tracing keeps one policy's runs; remove {trace} to trace {plan.policy} "
+        "from the start, or finish that tracing with its own policy",
+    )
     keys = plan_keys(plan)
     stray = [rec for key, (rec, _) in earlier.items() if key not in keys]
     if stray:
@@ -236,13 +247,16 @@ def _adaptation(args: argparse.Namespace, early: list[int]) -> int:
             runs.append(run)
             if (done + i) % 50 == 0 or done + i == total:
                 print(f"adaptation: {done + i}/{total} runs traced", file=sys.stderr)
-    if len(runs) < total:
+    if stop:
         print(
             f"adaptation: stopped by {stop.signal} after the runs in flight; {total - len(runs)} "
-            f"runs left, kept in {trace} (rerun with the same arguments to go on)",
+            f"runs left, kept in {trace} (rerun with the same arguments to go on); no outputs "
+            "written",
             file=sys.stderr,
         )
-        return 0
+        return STOPPED
+    if len(runs) != total:  # every task ran or was kept: a count that differs is a bug
+        raise RuntimeError(f"adaptation: {len(runs)} traced runs for {total} runs asked for")
     rows = adaptation.rows_of(runs)
     summary = adaptation.summarise(rows, method.action_mode)
     summary.update(
@@ -266,7 +280,7 @@ def _adaptation(args: argparse.Namespace, early: list[int]) -> int:
         f"{method.name} ({args.policy}): schedule and computation against free space, "
         f"{summary['plant']} plant, {summary['worlds']}",
     )
-    trace.unlink()  # the outputs hold what it held
+    trace.unlink(missing_ok=True)  # the outputs hold what it held
     for line in summary["verdict"]:
         print(line)
     print(f"adaptation: wrote {prefix}.jsonl.gz, .json and .png", file=sys.stderr)
@@ -417,8 +431,9 @@ def register_adaptation(subparsers: argparse._SubParsersAction[argparse.Argument
         "(free space in the scan, the chosen schedule, the planner's computation per cycle) and "
         "write OUT.jsonl.gz (the decisions), OUT.json (binned medians and rank correlations "
         "with free space, bootstrap intervals over worlds) and OUT.png (the figure). Each traced run "
-        "is kept in OUT.runs.jsonl as it ends: run again with the same arguments after a stop "
-        "or a crash, it traces only the runs that are missing.",
+        "is kept in OUT.runs.jsonl as it ends: run again with the same arguments (and code) after "
+        "a stop or a crash, it traces only the runs that are missing; stopped by a signal, it "
+        f"exits with status {STOPPED} and writes no outputs.",
     )
     _add_runs(p, speeds=[1.0, 1.5, 2.0], runs=1)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")

@@ -52,6 +52,11 @@ class EvalPlan:
     label: str | None = None
     """Row name of these runs in the tables (``adp eval --label``); None: the method's name."""
 
+    def __post_init__(self) -> None:
+        # Each world and speed once (``--ids 0-10,5`` names world 5 twice): a run is one task.
+        object.__setattr__(self, "world_ids", tuple(dict.fromkeys(self.world_ids)))
+        object.__setattr__(self, "max_speeds", tuple(dict.fromkeys(self.max_speeds)))
+
     def tasks(self) -> list[tuple[int, float, int]]:
         """(world id, max speed, seed) of every run, world-major."""
         return [
@@ -175,7 +180,11 @@ class Progress:
 
 
 def pending(
-    plan: EvalPlan, out: Path, records: Sequence[RunRecord] | None = None
+    plan: EvalPlan,
+    out: Path,
+    records: Sequence[RunRecord] | None = None,
+    *,
+    remedy: str | None = None,
 ) -> tuple[list[tuple[int, float, int]], int]:
     """Runs of `plan` not yet in `out` (or in `records`, read from `out` when None), and how
     many are.  An EvaluationError if `out` holds
@@ -184,7 +193,7 @@ def pending(
     (``adp.evaluation.protocol.policy_mix``).  A policy retrained and published over the old
     one, or a live run evaluated again at a newer version, would otherwise be evaluated beside
     (or taken for) its predecessor, and every table and comparison of that row would average
-    the two models."""
+    the two models.  `remedy` replaces the error's advice (default: ``adp eval``'s)."""
     if records is None:
         records = read_records(out) if Path(out).exists() else []
     done = {r.key() for r in records}
@@ -212,11 +221,14 @@ def pending(
             )
             when = "" if created is None else f" published at {created:.3f}"
             label = "" if plan.label is None else f" labelled {plan.label!r}"
+            advice = remedy or (
+                "one results file keeps one policy's runs per row, so move the file away (and "
+                "the committed .gz it was made from), or evaluate into another --out or with "
+                "another --label"
+            )
             raise EvaluationError(
                 f"{out} holds runs of {plan.method}{label} from another policy ({held}), and "
-                f"{plan.policy} is version {policy_version}{when}: one results file keeps one "
-                "policy's runs per row, so move the file away (and the committed .gz it was "
-                "made from), or evaluate into another --out or with another --label"
+                f"{plan.policy} is version {policy_version}{when}: {advice}"
             )
     todo = [task for key, task in plan_keys(plan).items() if key not in done]
     return todo, len(plan.tasks()) - len(todo)
@@ -339,6 +351,8 @@ def _results(
     stop: StopRequest,
     task: Callable[[tuple[int, float, int]], Any] = _run_task,
 ) -> Iterator[Any]:
+    if not todo:  # nothing to run: no environment, no worker pool
+        return
     if workers <= 1:
         _init_worker(plan, 1)
         try:
