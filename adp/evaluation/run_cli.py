@@ -222,9 +222,9 @@ def _adaptation(args: argparse.Namespace, early: list[int]) -> int:
         remedy=f"a tracing keeps one policy's runs; remove {trace} to trace {plan.policy} "
         "from the start, or finish that tracing with its own policy",
     )
-    keys = plan_keys(plan)
-    stray = [rec for key, (rec, _) in earlier.items() if key not in keys]
-    if stray:
+    if len(earlier) > done:  # some traced runs are not among this plan's: name them
+        keys = plan_keys(plan)
+        stray = [rec for key, (rec, _) in earlier.items() if key not in keys]
         rec = stray[0]
         raise EvalError(
             f"{trace} holds {len(stray)} traced runs that this tracing does not ask for "

@@ -230,13 +230,18 @@ def pending(
                 f"{out} holds runs of {plan.method}{label} from another policy ({held}), and "
                 f"{plan.policy} is version {policy_version}{when}: {advice}"
             )
-    todo = [task for key, task in plan_keys(plan).items() if key not in done]
+    keys = plan_keys(plan, policy_version=policy_version)
+    todo = [task for key, task in keys.items() if key not in done]
     return todo, len(plan.tasks()) - len(todo)
 
 
-def plan_keys(plan: EvalPlan) -> dict[RunKey, tuple[int, float, int]]:
-    """The RunKey of each run of `plan` (what its record's ``key()`` will be), in task order."""
-    policy_version, _ = _policy_identity(plan)
+def plan_keys(
+    plan: EvalPlan, *, policy_version: int | None = None
+) -> dict[RunKey, tuple[int, float, int]]:
+    """The RunKey of each run of `plan` (what its record's ``key()`` will be), in task order;
+    `policy_version`: the plan's policy's, when the caller has read it already."""
+    if policy_version is None:
+        policy_version, _ = _policy_identity(plan)
     robot = plant_of(plan.env)
     return {
         RunKey(
