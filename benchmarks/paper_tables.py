@@ -13,6 +13,9 @@ the baselines and every evaluated policy) and the paper's Tables II and III as p
   difference from its DDP counterpart (``adp.methods.ddp_counterpart``) in score and success,
   with percentile bootstrap intervals over worlds (``adp compare``'s computation), on the test
   worlds (Table I) and on the hard50 worlds (Table II), at every speed both have;
+- ``results/tables/ablation_paired_barn.{md,json}``: the same for Table III's comparisons
+  (``ABLATION_PAIRS``: ADP-Dec against ADP-Unc and ADP-Inc, ADP-75 against ADP-25; ADP's runs
+  stand for ADP-Dec and ADP-75), each with where A stands;
 - ``results/tables/trained_barn.{md,json}``: issue 15's trained methods, each with its
   published policy and budget (``results/policies/NAME.json``) and whether it meets the issue's
   target against its counterpart (the README's status table).
@@ -77,9 +80,17 @@ def beside_paper(
     return out
 
 
-def paired(records: list[Any]) -> list[dict[str, Any]]:
-    """Every ADP method with runs against its DDP counterpart, on all the records' worlds
-    (the test split) and on the hard50 worlds."""
+ABLATION_PAIRS = (("ADP-Dec", "ADP-Unc"), ("ADP-Dec", "ADP-Inc"), ("ADP-75", "ADP-25"))
+"""Table III's comparisons (A, B): the paper's decremental ADP against its unconstrained and
+incremental models, and ADP trained on all 75 training worlds against ADP trained on 25."""
+
+
+def paired(
+    records: list[Any], pairs: list[tuple[str, str, str]] | None = None
+) -> list[dict[str, Any]]:
+    """Each (A, A's runs, B) of `pairs` whose rows both have runs, A − B paired per world on the
+    records' test worlds and on the hard50 worlds.  By default every ADP method against its
+    DDP counterpart (``adp.methods.ddp_counterpart``); ``ablation_pairs`` gives Table III's."""
     from barn_report import paired_rows
 
     from adp.evaluation.cli import hard50_ids
@@ -89,19 +100,21 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
     test, hard = set(split_ids("test")), set(hard50_ids())
     records = [r for r in records if r.world_id in test]
     rows = {r.row for r in records}
+    if pairs is None:
+        pairs = [(m, m, ddp_counterpart(m)) for m in METHODS if METHODS[m].needs_policy]
     out = []
-    for method in (m for m in METHODS if METHODS[m].needs_policy and m in rows):
-        counter = ddp_counterpart(method)
-        if counter not in rows:
+    for method, runs, counter in pairs:
+        if runs not in rows or counter not in rows:
             continue
         for worlds, recs in (
             ("test", records),
             ("hard50", [r for r in records if r.world_id in hard]),
         ):
-            for row in paired_rows(recs, method, counter):
+            for row in paired_rows(recs, runs, counter):
                 out.append(
                     {
                         "method": method,
+                        **({"runs_of": runs} if runs != method else {}),
                         "counterpart": counter,
                         "worlds": worlds,
                         "max_speed": row["max_speed"],
@@ -112,6 +125,22 @@ def paired(records: list[Any]) -> list[dict[str, Any]]:
                     }
                 )
     return out
+
+
+def ablation_pairs(records: list[Any]) -> list[tuple[str, str, str]]:
+    """``ABLATION_PAIRS`` as ``paired`` takes them: ADP-Dec and ADP-75 are ADP's runs when they
+    have none of their own (``adp.evaluation.tables.ABLATION_ALIASES``, as in Table III)."""
+    from adp.evaluation.tables import ABLATION_ALIASES
+
+    rows = {r.row for r in records}
+    return [(a, a if a in rows else ABLATION_ALIASES.get(a, a), b) for a, b in ABLATION_PAIRS]
+
+
+def verdict(metric: dict[str, Any]) -> str:
+    """Where A stands on one metric's paired difference: ahead or behind when the interval
+    is on one side of zero, else within noise."""
+    lo, hi = metric["ci"]
+    return "ahead" if lo > 0 else "behind" if hi < 0 else "within noise"
 
 
 def beside_markdown(title: str, rows: list[dict[str, Any]], extra: str = "") -> str:
@@ -140,19 +169,34 @@ def beside_markdown(title: str, rows: list[dict[str, Any]], extra: str = "") -> 
     return "\n".join(lines)
 
 
-def paired_markdown(rows: list[dict[str, Any]]) -> str:
-    lines = [
-        "**Each ADP method against its DDP counterpart on the barn robot**, paired per world "
-        "(A − B of the per-world means of all runs, untrimmed; 95 % percentile bootstrap "
-        "interval over worlds, as `adp compare`): the test worlds of Table I and the 50 "
-        "hardest of Table II; p: the two-sided sign-flip test on the per-world differences, "
-        "which says more than the interval where few worlds differ; better / worse: worlds "
-        "where A is ahead / behind",
-        "",
+PAIRED_HOW = (
+    "paired per world (A − B of the per-world means of all runs, untrimmed; 95 % percentile "
+    "bootstrap interval over worlds, as `adp compare`): the test worlds of Table I and the 50 "
+    "hardest of Table II; p: the two-sided sign-flip test on the per-world differences, which "
+    "says more than the interval where few worlds differ; better / worse: worlds where A is "
+    "ahead / behind"
+)
+
+
+def paired_markdown(rows: list[dict[str, Any]], *, ablation: bool = False) -> str:
+    """``paired``'s rows as a table: every ADP method against its DDP counterpart, or with
+    `ablation` Table III's comparisons, each with where A stands (``verdict``)."""
+    if ablation:
+        title = (
+            "**Table III's comparisons on the barn robot**: ADP-Dec against ADP-Unc and "
+            "ADP-Inc, ADP-75 against ADP-25 (ADP-Dec and ADP-75 are ADP's runs), " + PAIRED_HOW
+            + "; A is: ahead or behind where the interval is on one side of zero"
+        )  # fmt: skip
+        empty = "no Table III variant with runs beside ADP's"
+    else:
+        title = "**Each ADP method against its DDP counterpart on the barn robot**, " + PAIRED_HOW
+        empty = "no ADP method with runs beside its counterpart's"
+    head = (
         "| A − B | worlds | m/s | n | score Δ [95 % CI] | p | success Δ (points) [95 % CI] "
-        "| p | success better / worse |",
-        "|:--|:--|--:|--:|--:|--:|--:|--:|--:|",
-    ]
+        "| p | success better / worse |"
+    )
+    lines = [title, "", head + (" A is (score; success) |" if ablation else "")]
+    lines.append("|:--|:--|--:|--:|--:|--:|--:|--:|--:|" + ("--|" if ablation else ""))
     from barn_report import delta_cell
 
     from adp.evaluation.paired import p_text
@@ -165,9 +209,11 @@ def paired_markdown(rows: list[dict[str, Any]]) -> str:
             cells.append(p_text(r[key]["p_sign_flip"], r["resamples"]))
         s = r["success_pct"]
         cells.append(f"{s['method_better']} / {s['method_worse']}")
+        if ablation:
+            cells.append(f"{verdict(r['score'])}; {verdict(s)}")
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
-        lines.append("| no ADP method with runs beside its counterpart's |" + " |" * 8)
+        lines.append(f"| {empty} |" + " |" * (9 if ablation else 8))
     lines.append("")
     return "\n".join(lines)
 
@@ -331,10 +377,14 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(text)
     pairs = paired(records)
-    text = paired_markdown(pairs)
-    atomic_write_text(args.out / "paired_barn.md", text + "\n")
-    write_result(args.out / "paired_barn.json", {"benchmark": "paper_tables", "paired": pairs})
-    print(text)
+    for name, rows, ablation in (
+        ("paired_barn", pairs, False),
+        ("ablation_paired_barn", paired(records, ablation_pairs(records)), True),
+    ):
+        text = paired_markdown(rows, ablation=ablation)
+        atomic_write_text(args.out / f"{name}.md", text + "\n")
+        write_result(args.out / f"{name}.json", {"benchmark": "paper_tables", "paired": rows})
+        print(text)
     rows = trained(pairs, args.policies, records)
     text = trained_markdown(rows)
     atomic_write_text(args.out / "trained_barn.md", text + "\n")

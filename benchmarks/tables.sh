@@ -11,7 +11,9 @@
 # against the DDP counterparts are benchmarks/policies.sh's results/eval/NAME_vs_*_barn.md;
 # results/tables/table1_vs_paper.md puts Table I beside the ideal plant's and the paper's,
 # table2_vs_paper.md and table3_vs_paper.md Tables II and III beside the paper's, and
-# paired_barn.md every ADP method against its DDP counterpart on Table I's and II's worlds.
+# paired_barn.md every ADP method against its DDP counterpart on Table I's and II's worlds,
+# ablation_paired_barn.md Table III's comparisons (ADP-Dec against ADP-Unc and ADP-Inc, ADP-75
+# against ADP-25) the same way.
 set -euo pipefail
 
 main() {

@@ -42,7 +42,7 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
             # DDP fails every run of the first hard world; ADP and ADP-Unc never fail.
             lines.append(_run("DDP", w, seed, w != hard[0]))
             lines.append(_run("ADP", w, seed, True, 10.0))
-            lines.append(_run("ADP-Unc", w, seed, True, 11.0))
+            lines.append(_run("ADP-Unc", w, seed, True, 15.0))
     results = tmp_path / "runs.jsonl"
     results.write_text("\n".join(lines) + "\n")
     out = tmp_path / "tables"
@@ -71,10 +71,10 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
     assert t2["MPPI-ADP"]["ours"] is None
     t3 = {r["method"]: r for r in json.loads((out / "table3_vs_paper.json").read_text())["rows"]}
     assert t3["ADP-Dec"]["ours"]["time_s"] == 10.0  # ADP's runs, under the ablation name
-    assert t3["ADP-Unc"]["ours"]["time_s"] == 11.0
+    assert t3["ADP-Unc"]["ours"]["time_s"] == 15.0
     assert t3["ADP-Inc"]["ours"] is None
     md = (out / "table3_vs_paper.md").read_text()
-    assert "| ADP-Unc | 1.5 | 100.00 | 99.20 | 11.00 | 10.55 | 0.500 | 0.491 |" in md
+    assert "| ADP-Unc | 1.5 | 100.00 | 99.20 | 15.00 | 10.55 | 0.400 | 0.491 |" in md
 
     pairs = json.loads((out / "paired_barn.json").read_text())["paired"]
     got = {(p["method"], p["counterpart"], p["worlds"]): p for p in pairs}
@@ -98,6 +98,22 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
         "Ours: 4 runs per world, the 1 best and 1 worst dropped."
         in (out / "table2_vs_paper.md").read_text()
     )
+
+    # Table III's comparisons: ADP's runs stand for ADP-Dec (ADP-Inc and ADP-25 have none); ADP
+    # is 5 s faster in every run (ADP-Unc takes more than twice the optimal time) and as
+    # successful, so ahead in score, a tie in success
+    ablation = json.loads((out / "ablation_paired_barn.json").read_text())["paired"]
+    got = {(p["method"], p["counterpart"], p["worlds"]): p for p in ablation}
+    assert set(got) == {("ADP-Dec", "ADP-Unc", "test"), ("ADP-Dec", "ADP-Unc", "hard50")}
+    assert got[("ADP-Dec", "ADP-Unc", "test")]["runs_of"] == "ADP"
+    assert got[("ADP-Dec", "ADP-Unc", "test")]["n_worlds"] == 8
+    assert got[("ADP-Dec", "ADP-Unc", "test")]["score"]["ci"][0] > 0
+    row = [
+        x
+        for x in (out / "ablation_paired_barn.md").read_text().splitlines()
+        if x.startswith("| ADP-Dec − ADP-Unc | test | 1.5 | 8 |")
+    ]
+    assert len(row) == 1 and row[0].endswith("| ahead; within noise |")
 
     # The status of each trained method: ADP is published and evaluated at one speed only (the
     # target needs all three); ADP-Unc has runs but no published barn policy; the others none.
@@ -130,6 +146,15 @@ def test_no_ablation_runs_yet_gives_an_empty_table_iii(tmp_path: Path) -> None:
     assert len(rows) == 7 and all(r["ours"] is None for r in rows)
     assert "Ours: no runs yet." in (out / "table3_vs_paper.md").read_text()
     assert json.loads((out / "paired_barn.json").read_text())["paired"] == []
+    assert json.loads((out / "ablation_paired_barn.json").read_text())["paired"] == []
+    assert "no Table III variant with runs" in (out / "ablation_paired_barn.md").read_text()
+
+
+def test_a_verdict_needs_the_whole_interval_on_one_side_of_zero() -> None:
+    assert paper_tables.verdict({"ci": [0.001, 0.02]}) == "ahead"
+    assert paper_tables.verdict({"ci": [-0.02, -0.001]}) == "behind"
+    assert paper_tables.verdict({"ci": [-0.02, 0.0]}) == "within noise"
+    assert paper_tables.verdict({"ci": [0.0, 0.02]}) == "within noise"
 
 
 def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed(

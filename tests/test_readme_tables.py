@@ -75,7 +75,12 @@ def test_a_malformed_block_changes_nothing_and_names_its_line(
 
 
 @pytest.mark.parametrize(
-    "path", ["results/tables/table2_vs_paper.md", "results/tables/paired_barn.md"]
+    "path",
+    [
+        "results/tables/table2_vs_paper.md",
+        "results/tables/paired_barn.md",
+        "results/tables/ablation_paired_barn.md",
+    ],
 )
 def test_the_issue_15_comparisons_are_included(path: str) -> None:
     assert f"<!-- include {path} -->" in (REPO / "README.md").read_text()
