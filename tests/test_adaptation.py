@@ -64,6 +64,33 @@ def test_summary_finds_a_trend_that_is_there_and_none_that_is_not() -> None:
     assert adaptation.verdict(rising)[0].endswith("): no")
 
 
+def test_the_unconstrained_mode_is_read_from_its_dt_list() -> None:
+    """N is fixed there: the shape of the dt list (last step, last over first) and the mean
+    step carry the adaptation, and the verdict judges the coarseness alone."""
+    rng = np.random.default_rng(1)
+    rows = []
+    for w in range(10):
+        for k in range(20):
+            free = float(rng.uniform(0.3, 1.0))
+            # 20 steps from 0.05 s to a last step that coarsens with free space
+            dts = tuple(np.linspace(0.05, 0.05 + 0.15 * free, 20).tolist())
+            d = Decision(k, 0.25 * k, free, 3 * free, dts, sum(dts), 20, dts[0], 0.4)
+            rows.append(Row(w, 1.5, 0, "success", d))
+    summary = adaptation.summarise(rows, "unconstrained")
+    assert summary["quantities"][:2] == ["dt_last", "dt_ratio"]
+    assert "N" not in summary["quantities"] and "T" not in summary["quantities"]
+    corr = summary["by_speed"]["1.5"]["spearman_with_free"]
+    assert adaptation.trend(corr["dt_ratio"]) == "rises"
+    assert adaptation.trend(corr["dt_mean"]) == "rises"
+    assert adaptation.trend(corr["dt_first"]) == "constant"
+    ratio = adaptation.values(rows[:1], "dt_ratio", "unconstrained")[0]
+    assert ratio == pytest.approx(rows[0].decision.params[-1] / 0.05)
+    (line,) = adaptation.verdict(summary)
+    assert line.endswith("(coarser steps in the open; N is fixed): yes")
+    with pytest.raises(EvaluationError, match="dt_ratio"):
+        adaptation.values(rows, "dt_ratio", "decremental")
+
+
 def test_spearman_matches_scipy_with_ties() -> None:
     rng = np.random.default_rng(3)
     x = rng.integers(0, 5, 200).astype(float)

@@ -5,8 +5,9 @@ long ones in clutter, and the computation that goes with them.  This module meas
 traced evaluation episodes (``adp.evaluation.runner.traced_runs``; one
 :class:`~adp.evaluation.episode.Decision` per decision): each decision's free space (the mean
 clipped laser range over the clip), the schedule parameters the policy chose (T, N, p, alpha in
-the decremental and incremental modes), the horizon, dt_1, and the planner's computation time
-per cycle.
+the decremental and incremental modes; in the unconstrained mode, whose N is fixed, the shape
+of its dt list: the last step and its ratio to the first), the horizon, dt_1, and the planner's
+computation time per cycle.
 
 Outputs, from one prefix ``OUT``:
 
@@ -58,6 +59,11 @@ SCHEDULE_NAMES = {
 }
 """Names of the schedule parameters by action mode (unconstrained: the dt list, unnamed)."""
 
+PROFILE = {"unconstrained": ("dt_last", "dt_ratio")}
+"""Quantities of a mode's dt list (its parameters) where they are not named: the last step
+dt_N and dt_N / dt_1, above 1 where the steps coarsen along the horizon (DDP's decremental
+fidelity), below 1 where they get finer."""
+
 DERIVED = ("horizon", "dt_mean", "dt_first", "compute_ms")
 """Quantities every mode has: the schedule's sum, mean step (its coarseness) and first step,
 and the computation time."""
@@ -72,6 +78,8 @@ LABELS = {
     "horizon": "horizon (s)",
     "dt_mean": "mean dt (s)",
     "dt_first": "dt_1 (s)",
+    "dt_last": "dt_N (s)",
+    "dt_ratio": "dt_N / dt_1",
     "compute_ms": "computation per cycle (ms)",
 }
 
@@ -98,8 +106,9 @@ def rows_of(runs: Iterable[tuple[RunRecord, list[Decision]]]) -> list[Row]:
 
 
 def quantity_names(mode: str) -> tuple[str, ...]:
-    """The quantities summarised for an action mode: its named parameters, then DERIVED."""
-    return SCHEDULE_NAMES.get(mode, ()) + DERIVED
+    """The quantities summarised for an action mode: its named parameters (or its dt list's
+    PROFILE), then DERIVED."""
+    return SCHEDULE_NAMES.get(mode, ()) + PROFILE.get(mode, ()) + DERIVED
 
 
 def values(rows: Sequence[Row], name: str, mode: str) -> np.ndarray:
@@ -108,6 +117,11 @@ def values(rows: Sequence[Row], name: str, mode: str) -> np.ndarray:
     if name in names:
         i = names.index(name)
         return np.array([r.decision.params[i] for r in rows], dtype=np.float64)
+    if name in PROFILE.get(mode, ()):  # the parameters are the dt list
+        last = np.array([r.decision.params[-1] for r in rows], dtype=np.float64)
+        if name == "dt_last":
+            return last
+        return last / np.array([r.decision.params[0] for r in rows], dtype=np.float64)
     if name == "dt_mean":
         return np.array([r.decision.horizon / r.decision.steps for r in rows], dtype=np.float64)
     if name in DERIVED:
@@ -221,6 +235,11 @@ def verdict(summary: dict) -> list[str]:
         if "N" in corr:
             paper = trend(corr["N"]) == "falls" and trend(corr["dt_mean"]) == "rises"
             line += ". The paper's adaptation (fewer, coarser steps in the open): " + (
+                "yes" if paper else "no"
+            )
+        elif "dt_mean" in corr:  # N fixed by the mode: the coarseness alone
+            paper = trend(corr["dt_mean"]) == "rises"
+            line += ". The paper's adaptation (coarser steps in the open; N is fixed): " + (
                 "yes" if paper else "no"
             )
         lines.append(line)
