@@ -15,7 +15,8 @@ the baselines and every evaluated policy) and the paper's Tables II and III as p
   worlds (Table I) and on the hard50 worlds (Table II), at every speed both have;
 - ``results/tables/ablation_paired_barn.{md,json}``: the same for Table III's comparisons
   (``ABLATION_PAIRS``: ADP-Dec against ADP-Unc and ADP-Inc, ADP-75 against ADP-25; ADP's runs
-  stand for ADP-Dec and ADP-75), each with where A stands;
+  stand for ADP-Dec and ADP-75 where those have none of their own), each with where A stands
+  (``verdict``);
 - ``results/tables/trained_barn.{md,json}``: issue 15's trained methods, each with its
   published policy and budget (``results/policies/NAME.json``) and whether it meets the issue's
   target against its counterpart (the README's status table).
@@ -85,12 +86,10 @@ ABLATION_PAIRS = (("ADP-Dec", "ADP-Unc"), ("ADP-Dec", "ADP-Inc"), ("ADP-75", "AD
 incremental models, and ADP trained on all 75 training worlds against ADP trained on 25."""
 
 
-def paired(
-    records: list[Any], pairs: list[tuple[str, str, str]] | None = None
-) -> list[dict[str, Any]]:
-    """Each (A, A's runs, B) of `pairs` whose rows both have runs, A − B paired per world on the
-    records' test worlds and on the hard50 worlds.  By default every ADP method against its
-    DDP counterpart (``adp.methods.ddp_counterpart``); ``ablation_pairs`` gives Table III's."""
+def paired(records: list[Any], pairs: list[tuple[str, str]] | None = None) -> list[dict[str, Any]]:
+    """Each (A, B) of `pairs` whose rows both have runs, A − B paired per world on the records'
+    test worlds and on the hard50 worlds.  By default every ADP method against its DDP
+    counterpart (``adp.methods.ddp_counterpart``)."""
     from barn_report import paired_rows
 
     from adp.evaluation.cli import hard50_ids
@@ -101,20 +100,19 @@ def paired(
     records = [r for r in records if r.world_id in test]
     rows = {r.row for r in records}
     if pairs is None:
-        pairs = [(m, m, ddp_counterpart(m)) for m in METHODS if METHODS[m].needs_policy]
+        pairs = [(m, ddp_counterpart(m)) for m in METHODS if METHODS[m].needs_policy]
     out = []
-    for method, runs, counter in pairs:
-        if runs not in rows or counter not in rows:
+    for method, counter in pairs:
+        if method not in rows or counter not in rows:
             continue
         for worlds, recs in (
             ("test", records),
             ("hard50", [r for r in records if r.world_id in hard]),
         ):
-            for row in paired_rows(recs, runs, counter):
+            for row in paired_rows(recs, method, counter):
                 out.append(
                     {
                         "method": method,
-                        **({"runs_of": runs} if runs != method else {}),
                         "counterpart": counter,
                         "worlds": worlds,
                         "max_speed": row["max_speed"],
@@ -127,20 +125,31 @@ def paired(
     return out
 
 
-def ablation_pairs(records: list[Any]) -> list[tuple[str, str, str]]:
-    """``ABLATION_PAIRS`` as ``paired`` takes them: ADP-Dec and ADP-75 are ADP's runs when they
-    have none of their own (``adp.evaluation.tables.ABLATION_ALIASES``, as in Table III)."""
-    from adp.evaluation.tables import ABLATION_ALIASES
+def ablation_paired(records: list[Any]) -> tuple[list[dict[str, Any]], list[str]]:
+    """``paired`` over ``ABLATION_PAIRS``, ADP's runs standing for ADP-Dec and ADP-75 where
+    those have none of their own as in Table III (``adp.evaluation.tables.ablation_aliases``),
+    each row with its ``verdict`` on score and success; and the aliases used."""
+    from adp.evaluation.tables import ablation_aliases
 
-    rows = {r.row for r in records}
-    return [(a, a if a in rows else ABLATION_ALIASES.get(a, a), b) for a, b in ABLATION_PAIRS]
+    aliased, used = ablation_aliases(records)
+    rows = paired(aliased, list(ABLATION_PAIRS))
+    for r in rows:
+        r["verdict"] = {key: verdict(r[key]) for key in ("score", "success_pct")}
+    return rows, used
+
+
+VERDICT_P = 0.05
+"""The sign-flip p below which ``verdict`` reads a side into an interval (on a few worlds
+the interval narrows to their differences while p stays high)."""
 
 
 def verdict(metric: dict[str, Any]) -> str:
-    """Where A stands on one metric's paired difference: ahead or behind when the interval
-    is on one side of zero, else within noise."""
+    """Where A stands on one metric's paired difference: ahead or behind when the interval is
+    on one side of zero and the sign-flip p is below ``VERDICT_P``, else within noise."""
     lo, hi = metric["ci"]
-    return "ahead" if lo > 0 else "behind" if hi < 0 else "within noise"
+    if metric["p_sign_flip"] >= VERDICT_P or lo <= 0 <= hi:
+        return "within noise"
+    return "ahead" if lo > 0 else "behind"
 
 
 def beside_markdown(title: str, rows: list[dict[str, Any]], extra: str = "") -> str:
@@ -178,16 +187,19 @@ PAIRED_HOW = (
 )
 
 
-def paired_markdown(rows: list[dict[str, Any]], *, ablation: bool = False) -> str:
-    """``paired``'s rows as a table: every ADP method against its DDP counterpart, or with
-    `ablation` Table III's comparisons, each with where A stands (``verdict``)."""
-    if ablation:
+def paired_markdown(rows: list[dict[str, Any]], *, aliases: list[str] | None = None) -> str:
+    """``paired``'s rows as a table: every ADP method against its DDP counterpart, or, given
+    the `aliases` that ``ablation_paired`` used, Table III's comparisons with each row's
+    verdict."""
+    ablation = aliases is not None
+    if aliases is not None:
+        stand = f" ({' and '.join(aliases)}: ADP's runs)" if aliases else ""
         title = (
             "**Table III's comparisons on the barn robot**: ADP-Dec against ADP-Unc and "
-            "ADP-Inc, ADP-75 against ADP-25 (ADP-Dec and ADP-75 are ADP's runs), " + PAIRED_HOW
-            + "; A is: ahead or behind where the interval is on one side of zero"
-        )  # fmt: skip
-        empty = "no Table III variant with runs beside ADP's"
+            f"ADP-Inc, ADP-75 against ADP-25{stand}, " + PAIRED_HOW + "; A is: ahead or "
+            f"behind where the interval is on one side of zero and p is below {VERDICT_P:g}"
+        )
+        empty = "no Table III comparison with runs on both sides"
     else:
         title = "**Each ADP method against its DDP counterpart on the barn robot**, " + PAIRED_HOW
         empty = "no ADP method with runs beside its counterpart's"
@@ -210,7 +222,7 @@ def paired_markdown(rows: list[dict[str, Any]], *, ablation: bool = False) -> st
         s = r["success_pct"]
         cells.append(f"{s['method_better']} / {s['method_worse']}")
         if ablation:
-            cells.append(f"{verdict(r['score'])}; {verdict(s)}")
+            cells.append(f"{r['verdict']['score']}; {r['verdict']['success_pct']}")
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
         lines.append(f"| {empty} |" + " |" * (9 if ablation else 8))
@@ -377,11 +389,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(text)
     pairs = paired(records)
-    for name, rows, ablation in (
-        ("paired_barn", pairs, False),
-        ("ablation_paired_barn", paired(records, ablation_pairs(records)), True),
+    ablation, aliases = ablation_paired(records)
+    for name, rows, used in (
+        ("paired_barn", pairs, None),
+        ("ablation_paired_barn", ablation, aliases),
     ):
-        text = paired_markdown(rows, ablation=ablation)
+        text = paired_markdown(rows, aliases=used)
         atomic_write_text(args.out / f"{name}.md", text + "\n")
         write_result(args.out / f"{name}.json", {"benchmark": "paper_tables", "paired": rows})
         print(text)

@@ -67,15 +67,21 @@ def test_summary_finds_a_trend_that_is_there_and_none_that_is_not() -> None:
 def test_the_unconstrained_mode_is_read_from_its_dt_list() -> None:
     """N is fixed there: the shape of the dt list (last step, last over first) and the mean
     step carry the adaptation, and the verdict judges the coarseness alone."""
-    rng = np.random.default_rng(1)
-    rows = []
-    for w in range(10):
-        for k in range(20):
-            free = float(rng.uniform(0.3, 1.0))
-            # 20 steps from 0.05 s to a last step that coarsens with free space
-            dts = tuple(np.linspace(0.05, 0.05 + 0.15 * free, 20).tolist())
-            d = Decision(k, 0.25 * k, free, 3 * free, dts, sum(dts), 20, dts[0], 0.4)
-            rows.append(Row(w, 1.5, 0, "success", d))
+
+    def rows_of(slope: float) -> list[Row]:
+        rng = np.random.default_rng(1)
+        rows = []
+        for w in range(10):
+            for k in range(20):
+                free = float(rng.uniform(0.3, 1.0))
+                # 20 steps in the mode's range, from 0.05 s to a last step that depends on
+                # free space with the given slope
+                dts = tuple(np.linspace(0.05, 0.1 + slope * (free - 0.65), 20).tolist())
+                d = Decision(k, 0.25 * k, free, 3 * free, dts, sum(dts), 20, dts[0], 0.4)
+                rows.append(Row(w, 1.5, 0, "success", d))
+        return rows
+
+    rows = rows_of(0.1)
     summary = adaptation.summarise(rows, "unconstrained")
     assert summary["quantities"][:2] == ["dt_last", "dt_ratio"]
     assert "N" not in summary["quantities"] and "T" not in summary["quantities"]
@@ -87,6 +93,8 @@ def test_the_unconstrained_mode_is_read_from_its_dt_list() -> None:
     assert ratio == pytest.approx(rows[0].decision.params[-1] / 0.05)
     (line,) = adaptation.verdict(summary)
     assert line.endswith("(coarser steps in the open; N is fixed): yes")
+    (line,) = adaptation.verdict(adaptation.summarise(rows_of(-0.1), "unconstrained"))
+    assert "dt_ratio falls" in line and line.endswith("N is fixed): no")
     with pytest.raises(EvaluationError, match="dt_ratio"):
         adaptation.values(rows, "dt_ratio", "decremental")
 

@@ -43,6 +43,7 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
             lines.append(_run("DDP", w, seed, w != hard[0]))
             lines.append(_run("ADP", w, seed, True, 10.0))
             lines.append(_run("ADP-Unc", w, seed, True, 15.0))
+            lines.append(_run("ADP-25", w, seed, True, 13.0))
     results = tmp_path / "runs.jsonl"
     results.write_text("\n".join(lines) + "\n")
     out = tmp_path / "tables"
@@ -83,6 +84,8 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
         ("ADP", "DDP", "hard50"),
         ("ADP-Unc", "DDP", "test"),
         ("ADP-Unc", "DDP", "hard50"),
+        ("ADP-25", "DDP", "test"),
+        ("ADP-25", "DDP", "hard50"),
     }
     assert got[("ADP", "DDP", "test")]["n_worlds"] == 8
     assert got[("ADP", "DDP", "test")]["success_pct"]["mean_diff"] == 100.0 / 8
@@ -99,21 +102,28 @@ def test_tables_beside_the_paper_and_paired_differences(tmp_path: Path) -> None:
         in (out / "table2_vs_paper.md").read_text()
     )
 
-    # Table III's comparisons: ADP's runs stand for ADP-Dec (ADP-Inc and ADP-25 have none); ADP
-    # is 5 s faster in every run (ADP-Unc takes more than twice the optimal time) and as
-    # successful, so ahead in score, a tie in success
+    # Table III's comparisons: ADP's runs stand for ADP-Dec and ADP-75 (ADP-Inc has none). ADP
+    # is faster in every run than ADP-Unc (15 s, more than twice the optimal time) and ADP-25
+    # (13 s) and as successful: ahead in score on the 8 test worlds, a tie in success; on the 4
+    # hard50 worlds the interval is above zero too, but the sign-flip p (1/8) is not below 0.05
     ablation = json.loads((out / "ablation_paired_barn.json").read_text())["paired"]
     got = {(p["method"], p["counterpart"], p["worlds"]): p for p in ablation}
-    assert set(got) == {("ADP-Dec", "ADP-Unc", "test"), ("ADP-Dec", "ADP-Unc", "hard50")}
-    assert got[("ADP-Dec", "ADP-Unc", "test")]["runs_of"] == "ADP"
-    assert got[("ADP-Dec", "ADP-Unc", "test")]["n_worlds"] == 8
-    assert got[("ADP-Dec", "ADP-Unc", "test")]["score"]["ci"][0] > 0
-    row = [
-        x
-        for x in (out / "ablation_paired_barn.md").read_text().splitlines()
-        if x.startswith("| ADP-Dec − ADP-Unc | test | 1.5 | 8 |")
-    ]
+    assert set(got) == {
+        (a, b, worlds)
+        for a, b in (("ADP-Dec", "ADP-Unc"), ("ADP-75", "ADP-25"))
+        for worlds in ("test", "hard50")
+    }
+    test_row = got[("ADP-Dec", "ADP-Unc", "test")]
+    assert test_row["n_worlds"] == 8 and test_row["score"]["ci"][0] > 0
+    assert test_row["verdict"] == {"score": "ahead", "success_pct": "within noise"}
+    hard_row = got[("ADP-75", "ADP-25", "hard50")]
+    assert hard_row["score"]["ci"][0] > 0 and hard_row["score"]["p_sign_flip"] > 0.05
+    assert hard_row["verdict"]["score"] == "within noise"
+    md = (out / "ablation_paired_barn.md").read_text()
+    assert "(ADP-Dec and ADP-75: ADP's runs)" in md
+    row = [x for x in md.splitlines() if x.startswith("| ADP-75 − ADP-25 | test | 1.5 | 8 |")]
     assert len(row) == 1 and row[0].endswith("| ahead; within noise |")
+    assert len(row[0].split("|")) == len(md.splitlines()[2].split("|"))  # as many as the head
 
     # The status of each trained method: ADP is published and evaluated at one speed only (the
     # target needs all three); ADP-Unc has runs but no published barn policy; the others none.
@@ -147,14 +157,18 @@ def test_no_ablation_runs_yet_gives_an_empty_table_iii(tmp_path: Path) -> None:
     assert "Ours: no runs yet." in (out / "table3_vs_paper.md").read_text()
     assert json.loads((out / "paired_barn.json").read_text())["paired"] == []
     assert json.loads((out / "ablation_paired_barn.json").read_text())["paired"] == []
-    assert "no Table III variant with runs" in (out / "ablation_paired_barn.md").read_text()
+    assert "no Table III comparison with runs" in (out / "ablation_paired_barn.md").read_text()
 
 
-def test_a_verdict_needs_the_whole_interval_on_one_side_of_zero() -> None:
-    assert paper_tables.verdict({"ci": [0.001, 0.02]}) == "ahead"
-    assert paper_tables.verdict({"ci": [-0.02, -0.001]}) == "behind"
-    assert paper_tables.verdict({"ci": [-0.02, 0.0]}) == "within noise"
-    assert paper_tables.verdict({"ci": [0.0, 0.02]}) == "within noise"
+def test_a_verdict_needs_the_whole_interval_on_one_side_of_zero_and_a_low_p() -> None:
+    def v(lo: float, hi: float, p: float = 0.001) -> str:
+        return paper_tables.verdict({"ci": [lo, hi], "p_sign_flip": p})
+
+    assert v(0.001, 0.02) == "ahead"
+    assert v(-0.02, -0.001) == "behind"
+    assert v(-0.02, 0.0) == "within noise"
+    assert v(0.0, 0.02) == "within noise"
+    assert v(0.001, 0.02, p=0.05) == "within noise"  # e.g. one world: a point interval, p 1
 
 
 def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed(

@@ -60,9 +60,9 @@ SCHEDULE_NAMES = {
 """Names of the schedule parameters by action mode (unconstrained: the dt list, unnamed)."""
 
 PROFILE = {"unconstrained": ("dt_last", "dt_ratio")}
-"""Quantities of a mode's dt list (its parameters) where they are not named: the last step
-dt_N and dt_N / dt_1, above 1 where the steps coarsen along the horizon (DDP's decremental
-fidelity), below 1 where they get finer."""
+"""Quantities of a mode's dt list (its parameters, as rescaled) where they are not named: the
+last step dt_N and dt_N / dt_1, the last step against the first: above 1 where the horizon
+ends coarser than it starts (DDP's decremental fidelity), below 1 where it ends finer."""
 
 DERIVED = ("horizon", "dt_mean", "dt_first", "compute_ms")
 """Quantities every mode has: the schedule's sum, mean step (its coarseness) and first step,
@@ -112,7 +112,8 @@ def quantity_names(mode: str) -> tuple[str, ...]:
 
 
 def values(rows: Sequence[Row], name: str, mode: str) -> np.ndarray:
-    """The quantity `name` of each row (a schedule parameter by its mode's name, or DERIVED)."""
+    """The quantity `name` of each row: a schedule parameter by its mode's name, a quantity of
+    its mode's PROFILE, or one of DERIVED."""
     names = SCHEDULE_NAMES.get(mode, ())
     if name in names:
         i = names.index(name)
@@ -121,7 +122,7 @@ def values(rows: Sequence[Row], name: str, mode: str) -> np.ndarray:
         last = np.array([r.decision.params[-1] for r in rows], dtype=np.float64)
         if name == "dt_last":
             return last
-        return last / np.array([r.decision.params[0] for r in rows], dtype=np.float64)
+        return last / np.array([r.decision.dt_first for r in rows], dtype=np.float64)
     if name == "dt_mean":
         return np.array([r.decision.horizon / r.decision.steps for r in rows], dtype=np.float64)
     if name in DERIVED:
@@ -226,7 +227,8 @@ def trend(corr: dict) -> str:
 def verdict(summary: dict) -> list[str]:
     """One line per speed: which way each quantity moves as the space opens, and whether that
     is the paper's adaptation (section IV: coarse intervals and fewer steps in the open, fine
-    intervals and more steps in clutter: N falls and the mean dt rises with free space)."""
+    intervals and more steps in clutter: N falls and the mean dt rises with free space; in a
+    mode of a fixed N, the unconstrained one, the mean dt rises)."""
     lines = []
     for speed, s in summary["by_speed"].items():
         corr = s["spearman_with_free"]
@@ -237,7 +239,7 @@ def verdict(summary: dict) -> list[str]:
             line += ". The paper's adaptation (fewer, coarser steps in the open): " + (
                 "yes" if paper else "no"
             )
-        elif "dt_mean" in corr:  # N fixed by the mode: the coarseness alone
+        elif summary["mode"] in PROFILE:  # N fixed by the mode: the coarseness alone
             paper = trend(corr["dt_mean"]) == "rises"
             line += ". The paper's adaptation (coarser steps in the open; N is fixed): " + (
                 "yes" if paper else "no"

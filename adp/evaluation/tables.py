@@ -220,7 +220,7 @@ def build_table(
     records = drop_duplicates(records)
     aliased: list[str] = []
     if kind == "ablation":
-        records, aliased = _ablation_aliases(records)
+        records, aliased = ablation_aliases(records)
     robot = robot_note(records)
     if world_ids is not None:
         records = _restrict_worlds(records, world_ids, world_ids_source)
@@ -284,7 +284,7 @@ trained on the 75 training worlds, so its runs fill the ADP-Dec and ADP-75 rows 
 no runs of their own (one evaluation, not three of the same policy)."""
 
 
-def _ablation_aliases(records: list[RunRecord]) -> tuple[list[RunRecord], list[str]]:
+def ablation_aliases(records: list[RunRecord]) -> tuple[list[RunRecord], list[str]]:
     """`records` plus, for each alias without runs of its own, copies of the unlabelled runs
     of the method it stands for under its name; and the aliases used."""
     have = {r.method for r in records}
