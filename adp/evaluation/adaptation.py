@@ -234,16 +234,15 @@ def verdict(summary: dict) -> list[str]:
         corr = s["spearman_with_free"]
         parts = [f"{n} {trend(corr[n])}" + _rho_text(corr[n]["rho"]) for n in corr]
         line = f"{speed} m/s, as the free space grows: " + "; ".join(parts)
+        coarser = trend(corr["dt_mean"]) == "rises"
         if "N" in corr:
-            paper = trend(corr["N"]) == "falls" and trend(corr["dt_mean"]) == "rises"
-            line += ". The paper's adaptation (fewer, coarser steps in the open): " + (
-                "yes" if paper else "no"
-            )
+            said = ("fewer, coarser steps in the open", trend(corr["N"]) == "falls" and coarser)
         elif summary["mode"] in PROFILE:  # N fixed by the mode: the coarseness alone
-            paper = trend(corr["dt_mean"]) == "rises"
-            line += ". The paper's adaptation (coarser steps in the open; N is fixed): " + (
-                "yes" if paper else "no"
-            )
+            said = ("coarser steps in the open; N is fixed", coarser)
+        else:
+            said = None
+        if said is not None:
+            line += f". The paper's adaptation ({said[0]}): " + ("yes" if said[1] else "no")
         lines.append(line)
     return lines
 
