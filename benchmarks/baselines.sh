@@ -24,8 +24,13 @@ NAME=baselines_$PLANT
 WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
 METHODS=(DDP MPPI-DDP DWA-DDP DWA MPPI Log-MPPI-DDP Log-MPPI)
+FIRST=${FIRST_PASS:-1}  # FIRST_PASS=k: passes k..RUNS only (benchmarks/more_runs.sh)
+if ! [[ "$FIRST" =~ ^[1-9][0-9]*$ ]]; then
+    echo "baselines.sh: FIRST_PASS must be a positive whole number, got '$FIRST'" >&2
+    exit 2
+fi
 "${PYTHON:-.venv/bin/python}" benchmarks/workcopy.py open "$OUT" "$WORK"
-for r in $(seq 1 "$RUNS"); do
+for r in $(seq "$FIRST" "$RUNS"); do
     for m in "${METHODS[@]}"; do
         "$ADP" eval --method "$m" --split test --max-speed 1.0,1.5,2.0 --runs "$r" \
             --workers "$WORKERS" --plant "$PLANT" --out "$WORK"

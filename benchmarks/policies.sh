@@ -6,7 +6,8 @@
 #
 # evaluates results/policies/NAME.pt (with the action ranges and decision timing of its config,
 # results/policies/NAME.yaml) as METHOD on the 225 test worlds, RUNS runs per world (seeds
-# 0..RUNS-1, one pass at a time, resumable), into results/eval/NAME.jsonl.gz, then compares it
+# 0..RUNS-1, one pass at a time, resumable; FIRST_PASS=k starts at pass k), into
+# results/eval/NAME.jsonl.gz, then compares it
 # world by world with COUNTERPART's runs in results/eval/baselines_PLANT.jsonl.gz (the same seeds)
 # with `adp compare` (percentile bootstrap over worlds) into results/eval/NAME_vs_COUNTERPART.*
 # (and on the hard50 worlds, the same runs, into NAME_vs_COUNTERPART*_hard50.md; a planner's ADP,
@@ -28,6 +29,11 @@ main() {
     local usage="usage: bash benchmarks/policies.sh NAME METHOD COUNTERPART [RUNS] [WORKERS] [SPEEDS]"
     local name=${1:?$usage} method=${2:?$usage} counter=${3:?$usage}
     local runs=${4:-2} workers=${5:-2} speeds=${6:-1.0,1.5,2.0}
+    local first=${FIRST_PASS:-1}  # FIRST_PASS=k: passes k..RUNS only (benchmarks/more_runs.sh)
+    if ! [[ "$first" =~ ^[1-9][0-9]*$ ]]; then
+        echo "policies.sh: FIRST_PASS must be a positive whole number, got '$first'" >&2
+        return 2
+    fi
     local adp=${ADP:-.venv/bin/adp} py=${PYTHON:-.venv/bin/python}
     local policy=results/policies/$name.pt config=results/policies/$name.yaml
     local work=results/eval/$name.jsonl
@@ -38,7 +44,7 @@ main() {
     suffix=$([ "$plant" = ideal ] || echo "_$plant")  # the comparisons of issue 13 keep their names
     "$py" benchmarks/workcopy.py open "$out" "$work"
     local r fmt
-    for r in $(seq 1 "$runs"); do
+    for r in $(seq "$first" "$runs"); do
         "$adp" eval --method "$method" --policy "$policy" --config "$config" --split test \
             --max-speed "$speeds" --runs "$r" --workers "$workers" --plant "$plant" --out "$work"
     done

@@ -1,4 +1,4 @@
-"""benchmarks/policies.sh and benchmarks/pipeline.sh, run in a scratch copy of their tree with
+"""benchmarks/policies.sh, pipeline.sh and more_runs.sh, run in a scratch copy of their tree with
 a stub `adp` (and a stub interpreter for pipeline.sh's Python steps) that logs its arguments:
 which commands they run, in which order, on which robot, and what they refuse."""
 
@@ -33,7 +33,8 @@ esac
 
 def _tree(tmp: Path) -> tuple[Path, dict[str, str]]:
     (tmp / "benchmarks").mkdir()
-    for name in ("policies.sh", "pipeline.sh", "adp_methods.sh", "workcopy.py"):
+    scripts = ("policies.sh", "pipeline.sh", "more_runs.sh", "baselines.sh", "adp_methods.sh")
+    for name in (*scripts, "workcopy.py"):
         shutil.copy(REPO / "benchmarks" / name, tmp / "benchmarks" / name)
     (tmp / "results" / "eval").mkdir(parents=True)
     # the committed baselines, as far as policies.sh reads them: which methods they hold
@@ -112,15 +113,19 @@ def test_policies_sh_evaluates_packs_compares_and_traces(tmp_path) -> None:
     assert done.returncode != 0 and "usage: bash benchmarks/policies.sh NAME METHOD" in done.stderr
 
 
+def _stub_steps(tmp: Path) -> None:
+    """The scripts' own Python steps (.venv/bin/python) and tables.sh: stubs that log too."""
+    (tmp / ".venv" / "bin").mkdir(parents=True)
+    py = tmp / ".venv" / "bin" / "python"
+    py.write_text('#!/usr/bin/env bash\necho "python $*" >> "$STUB_LOG"\n')
+    py.chmod(0o755)
+    (tmp / "benchmarks" / "tables.sh").write_text('echo "tables.sh" >> "$STUB_LOG"\n')
+
+
 @pytest.mark.parametrize("caller_plant", [None, "ideal"])
 def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) -> None:
     log, env = _tree(tmp_path)
-    # pipeline.sh's own steps: the interpreter and tables.sh are stubs that log too
-    (tmp_path / ".venv" / "bin").mkdir(parents=True)
-    py = tmp_path / ".venv" / "bin" / "python"
-    py.write_text('#!/usr/bin/env bash\necho "python $*" >> "$STUB_LOG"\n')
-    py.chmod(0o755)
-    (tmp_path / "benchmarks" / "tables.sh").write_text('echo "tables.sh" >> "$STUB_LOG"\n')
+    _stub_steps(tmp_path)
     if caller_plant:
         env["PLANT"] = caller_plant  # left over from an issue-13 command
     env["TRAIN"] = "0"
@@ -185,3 +190,50 @@ def test_policies_sh_compares_only_a_planners_adp_with_uniform_dt(tmp_path, name
     assert done.returncode == 0, done.stderr
     compares = [c for c in _calls(log) if c.startswith("compare")]
     assert len(compares) == 3 and all("--baseline DDP " in c for c in compares)
+
+
+def test_more_runs_sh_adds_one_pass_at_a_time_over_every_published_method(tmp_path) -> None:
+    log, env = _tree(tmp_path)
+    _stub_steps(tmp_path)
+    policies = tmp_path / "results" / "policies"
+    policies.mkdir()
+    for name in ("mppi-adp", "adp"):  # published; the other ADP methods are not
+        (policies / f"{name}.pt").write_bytes(b"")
+    done = subprocess.run(
+        ["bash", "benchmarks/more_runs.sh", "2", "1"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    calls = _calls(log)
+    evals = [(c.split("--method ")[1].split()[0], c.split("--runs ")[1].split()[0])
+             for c in calls if c.startswith("eval")]  # fmt: skip
+    fixed = ["DDP", "MPPI-DDP", "DWA-DDP", "DWA", "MPPI", "Log-MPPI-DDP", "Log-MPPI"]
+    # pass 1 of everything, then pass 2 of everything: never a pass again once it is done
+    assert evals == [
+        *((m, "1") for m in fixed), ("ADP", "1"), ("MPPI-ADP", "1"),
+        *((m, "2") for m in fixed), ("ADP", "2"), ("MPPI-ADP", "2"),
+    ]  # fmt: skip
+    assert all("--plant barn" in c for c in calls if c.startswith(("eval", "compare")))
+    assert not [c for c in calls if c.startswith("adaptation")]  # traced once, from seed 0
+    assert "--baseline MPPI-DDP" in "".join(calls) and "--baseline DDP" in "".join(calls)
+    assert calls[-2:] == ["tables.sh", "python scripts/readme_tables.py"]
+    for name in ("baselines_barn", "adp", "mppi-adp"):  # packed: the runs of both passes
+        packed = gzip.decompress((tmp_path / "results" / "eval" / f"{name}.jsonl.gz").read_bytes())
+        assert len(packed.splitlines()) == (3 + 2 * 7 if name == "baselines_barn" else 2)
+    # bad counts are named before anything runs
+    log.unlink()
+    for script, env_extra, said in (
+        (["more_runs.sh", "0"], {}, "RUNS must be a positive whole number, got '0'"),
+        (
+            ["baselines.sh", "2"],
+            {"FIRST_PASS": "x"},
+            "FIRST_PASS must be a positive whole number, got 'x'",
+        ),
+        (["policies.sh", "adp", "ADP", "DDP", "2"], {"FIRST_PASS": "0"}, "got '0'"),
+    ):
+        done = subprocess.run(
+            ["bash", f"benchmarks/{script[0]}", *script[1:]], cwd=tmp_path,
+            env={**env, **env_extra}, capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        assert done.returncode != 0 and said in done.stderr
+    assert [c for c in _calls(log) if c.startswith("eval")] == []
