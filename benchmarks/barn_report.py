@@ -221,7 +221,7 @@ def score_losses(records: list[Any]) -> list[dict[str, Any]]:
     import numpy as np
 
     from adp.evaluation.method_names import ordered_methods
-    from adp.evaluation.tables import speed_key
+    from adp.evaluation.protocol import speed_key
 
     cells: dict[tuple[str, float], list[Any]] = {}
     for r in records:

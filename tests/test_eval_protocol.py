@@ -98,6 +98,15 @@ def test_summarize_separates_methods_and_speeds() -> None:
     assert cells[("DDP", 1.5)].metrics.success == 0.0
 
 
+def test_a_speed_and_its_rounding_noise_are_one_cell() -> None:
+    # 1.5 from the command line and 1.5 + 1e-10 from some JSON: one cell of two runs, not two
+    # cells that a table keyed by speed_key would let one overwrite the other
+    runs = [_success(0, 12.0), _success(1, 14.0, max_speed=1.5 + 1e-10)]
+    cells = summarize(runs)
+    assert list(cells) == [("ADP", 1.5)]
+    assert cells[("ADP", 1.5)].worlds[0].n_runs == 2
+
+
 def test_summarize_world_rejects_mixed_cells() -> None:
     with pytest.raises(ValueError, match="several"):
         summarize_world([_success(0, 12.0), _success(1, 12.0, world_id=3)])

@@ -31,9 +31,14 @@ from typing import Any
 
 import numpy as np
 
-from adp.evaluation.protocol import check_one_policy_per_row, drop_duplicates, effective_time
+from adp.evaluation.protocol import (
+    check_one_policy_per_row,
+    drop_duplicates,
+    effective_time,
+    speed_key,
+)
 from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
-from adp.evaluation.tables import robot_note, speed_key, speed_text
+from adp.evaluation.tables import robot_note, speed_text
 
 FORMATS = ("md", "json", "csv")
 JSON_KIND = "adp.paired_comparison"

@@ -23,7 +23,14 @@ WorldKey = tuple[str, int]
 """(world_dir, world_id)."""
 
 CellKey = tuple[str, float]
-"""(row, max_speed): the row is the method, or the runs' label (``RunRecord.row``)."""
+"""(row, max_speed): the row is the method, or the runs' label (``RunRecord.row``); the speed
+as :func:`speed_key` groups it."""
+
+
+def speed_key(speed: float) -> float:
+    """A max speed as the tables group it: speeds come from JSON and from the command line,
+    and rounding makes 1.5 and 1.5000000001 one speed."""
+    return round(float(speed), 6)
 
 
 @dataclass(frozen=True)
@@ -132,7 +139,7 @@ def summarize_world(runs: Sequence[RunRecord]) -> WorldSummary:
     if not runs:
         raise ValueError("summarize_world: no runs")
     first = runs[0]
-    cells = {(r.row, r.max_speed, r.world_dir, r.world_id) for r in runs}
+    cells = {(r.row, speed_key(r.max_speed), r.world_dir, r.world_id) for r in runs}
     if len(cells) != 1:
         raise ValueError(
             f"summarize_world: runs of several method/speed/world cells: {sorted(cells)}"
@@ -247,7 +254,8 @@ def check_one_policy_per_row(records: Iterable[RunRecord]) -> None:
 
 def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
     """Per (row, max speed): the mean over worlds of the trimmed world means; the row is the
-    method, or the label of the runs that have one (``RunRecord.row``).
+    method, or the label of the runs that have one (``RunRecord.row``), the speed as
+    :func:`speed_key` groups it (1.5 and 1.5000000001 are one cell).
 
     Expects records without duplicates (see :func:`drop_duplicates`).  Warns when one cell
     mixes runs of several policies (the table would average different models).
@@ -256,7 +264,7 @@ def summarize(records: Iterable[RunRecord]) -> dict[CellKey, CellSummary]:
         lambda: defaultdict(list)
     )
     for r in records:
-        by_world[(r.row, r.max_speed)][(r.world_dir, r.world_id)].append(r)
+        by_world[(r.row, speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
     out: dict[CellKey, CellSummary] = {}
     for cell, worlds in sorted(by_world.items()):
         mix = policy_mix(r for runs in worlds.values() for r in runs)

@@ -39,6 +39,7 @@ from adp.evaluation.protocol import (
     Metrics,
     check_one_policy_per_row,
     drop_duplicates,
+    speed_key,
     summarize,
     trim_count,
 )
@@ -123,12 +124,6 @@ class Table:
             return set()
         target = max(shown.values()) if metric.higher_is_better else min(shown.values())
         return {m for m, v in shown.items() if v == target}
-
-
-def speed_key(speed: float) -> float:
-    """A max speed as the tables group it: speeds come from JSON and from the command line,
-    and rounding makes 1.5 and 1.5000000001 one speed."""
-    return round(float(speed), 6)
 
 
 def speed_text(speed: float) -> str:
@@ -231,10 +226,7 @@ def build_table(
     check_one_policy_per_row(records)  # of the rows shown
     speed_list = _speeds(records, speeds)
     wanted = set(speed_list)
-    cells = {
-        (m, speed_key(s)): c
-        for (m, s), c in summarize(r for r in records if speed_key(r.max_speed) in wanted).items()
-    }
+    cells = summarize(r for r in records if speed_key(r.max_speed) in wanted)
     for m in rows:
         if not any((m, s) in cells for s in speed_list):
             warnings.warn(f"method {m} has no runs in this table", ResultsWarning, stacklevel=2)
