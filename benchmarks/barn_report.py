@@ -146,15 +146,16 @@ def paired_rows(
 
 def delta_cell(metric: dict[str, Any], digits: int) -> str:
     """A metric's mean difference with its interval: "+0.0292 [+0.0238, +0.0344]"."""
+    from adp.evaluation.paired import signed
+
     lo, hi = metric["ci"]
-    return f"{metric['mean_diff']:+.{digits}f} [{lo:+.{digits}f}, {hi:+.{digits}f}]"
+    return f"{signed(metric['mean_diff'], digits)} [{signed(lo, digits)}, {signed(hi, digits)}]"
 
 
 def uniform_vs_ddp(records: list[Any], speeds: list[float]) -> list[dict[str, Any]]:
     """Per planner and speed, uniform dt (A) against the DDP schedule (B), as adp compare."""
-    from adp.evaluation.paired import row_name
 
-    rows = {row_name(r) for r in records}
+    rows = {r.row for r in records}
     return [
         {"uniform": uniform, "ddp": ddp, **row}
         for uniform, ddp in PAIRS

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -304,6 +305,22 @@ def trained(
     return rows
 
 
+def _slots(
+    at: dict[float, dict[str, Any]],
+    shown: list[float],
+    key: str,
+    digits: int,
+    mark: Callable[[float, float], str],
+) -> str:
+    """One difference per speed shown, "–" where the row has none ("" for a row of none)."""
+    if not at:
+        return ""
+    return " / ".join(
+        f"{p[key + '_diff']:+.{digits}f}{mark(*p[key + '_ci'])}" if (p := at.get(s)) else "–"
+        for s in shown
+    )
+
+
 def trained_markdown(rows: list[dict[str, Any]]) -> str:
     shown = sorted({p["max_speed"] for r in rows for p in r["test"]}) or list(TARGET_SPEEDS)
     speeds = " / ".join(f"{s:.1f}" for s in shown)
@@ -329,8 +346,9 @@ def trained_markdown(rows: list[dict[str, Any]]) -> str:
             f"{r['updates']:,} updates, {r['wall_s'] / 60:.1f} min, "
             f"{r['sessions']} session{'s' if r['sessions'] != 1 else ''}"
         )
-        score = " / ".join(f"{p['score_diff']:+.3f}{mark(*p['score_ci'])}" for p in r["test"])
-        success = " / ".join(f"{p['success_diff']:+.2f}{mark(*p['success_ci'])}" for p in r["test"])
+        at = {p["max_speed"]: p for p in r["test"]}
+        score = _slots(at, shown, "score", 3, mark)
+        success = _slots(at, shown, "success", 2, mark)
         target = {True: "met", False: "missed", None: "not evaluated"}[r["target_met"]]
         if r["stale"]:
             versions = ", ".join(map(str, r["evaluated_versions"]))

@@ -169,3 +169,11 @@ def test_a_method_with_two_ddp_counterparts_is_refused(monkeypatch) -> None:
     monkeypatch.setitem(methods.METHODS, "MPPI-DDP2", twin)
     with pytest.raises(ValueError, match="MPPI-ADP: 2 methods with the DDP schedule on planner"):
         methods.ddp_counterpart("MPPI-ADP")
+
+
+def test_a_difference_that_rounds_to_zero_is_printed_as_adp_compare_prints_it() -> None:
+    metric = {"mean_diff": -0.00001, "ci": [-0.00004, 0.0002]}
+    assert barn_report.delta_cell(metric, 4) == "+0.0000 [+0.0000, +0.0002]"
+    assert barn_report.delta_cell({"mean_diff": 0.0292, "ci": [0.0238, 0.0344]}, 4) == (
+        "+0.0292 [+0.0238, +0.0344]"
+    )

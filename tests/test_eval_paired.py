@@ -16,7 +16,7 @@ import pytest
 from eval_support import make_record, outcome
 
 from adp import cli
-from adp.evaluation.paired import Comparison, MetricComparison, compare, row_name
+from adp.evaluation.paired import Comparison, MetricComparison, compare
 from adp.evaluation.protocol import FAILED_RUN_TIME_S
 from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
 
@@ -155,12 +155,11 @@ def test_worlds_of_one_side_only_are_a_warning() -> None:
 
 
 def test_rows_are_labels_when_present() -> None:
-    r = make_record(method="ADP")
-    assert row_name(r) == "ADP"
-    labelled = type("Labelled", (), {"label": "ADP-v2", "method": "ADP"})()
-    assert row_name(labelled) == "ADP-v2"  # type: ignore[arg-type]
-    unlabelled = type("Plain", (), {"label": None, "method": "ADP"})()
-    assert row_name(unlabelled) == "ADP"  # type: ignore[arg-type]
+    # a labelled run counts in its label's row (RunRecord.row), an unlabelled one in its method's
+    a = [make_record(method="ADP", label="ADP-v2", world_id=w, seed=0) for w in (1, 2)]
+    b = [make_record(method="ADP", world_id=w, seed=0, time_s=14.0) for w in (1, 2)]
+    c = compare(a + b, "ADP-v2", "ADP", resamples=100)
+    assert (c.method, c.baseline, c.speeds[0].n_worlds) == ("ADP-v2", "ADP", 2)
 
 
 def test_unknown_names_list_the_rows_present() -> None:

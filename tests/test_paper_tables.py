@@ -213,3 +213,23 @@ def test_the_target_needs_success_and_a_score_interval_above_zero_at_every_speed
     current = [make_record(method="MPPI-ADP", policy_version=8)]
     (row,) = [r for r in paper_tables.trained(good, tmp_path, current) if r["method"] == "MPPI-ADP"]
     assert not row["stale"] and row["target_met"] is True
+
+
+def test_a_row_without_a_speed_leaves_that_speeds_slot_empty(tmp_path: Path) -> None:
+    (tmp_path / "adp.json").write_text(
+        json.dumps({"policy": "p.pt", "method": "ADP", "plant": "barn", "updates": 1,
+                    "wall_s": 60, "sessions": 1, "checkpoint_version": 8})
+    )  # fmt: skip
+
+    def pair(method: str, speed: float, score: float) -> dict:
+        return {"method": method, "counterpart": "DDP", "worlds": "test", "max_speed": speed,
+                "score": {"mean_diff": score, "ci": [0.01, 0.1]},
+                "success_pct": {"mean_diff": 1.0, "ci": [0.5, 2.0]}}  # fmt: skip
+
+    unc = json.loads((tmp_path / "adp.json").read_text()) | {"method": "ADP-Unc"}
+    (tmp_path / "adp-unc.json").write_text(json.dumps(unc))
+    pairs = [pair("ADP", s, 0.01 * s) for s in (1.0, 1.5, 2.0)] + [pair("ADP-Unc", 2.0, 0.09)]
+    text = paper_tables.trained_markdown(paper_tables.trained(pairs, tmp_path))
+    (unc,) = [line for line in text.splitlines() if line.startswith("| ADP-Unc |")]
+    # its one speed stands under 2.0, the last of the speeds shown, not under 1.0
+    assert "| – / – / +0.090 | – / – / +1.00 |" in unc

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from adp.evaluation.protocol import (
+    WorldKey,
     check_one_policy_per_row,
     drop_duplicates,
     effective_time,
@@ -49,8 +50,6 @@ EQUAL_TOLERANCE = 1e-9
 
 _MAX_INDEX_ENTRIES = 1 << 22
 """Bootstrap indices drawn per chunk (memory bound; at most ~32 MB of int64)."""
-
-WorldKey = tuple[str, int]
 
 
 @dataclass(frozen=True)
@@ -118,12 +117,6 @@ class Comparison:
     """The note naming the one robot both rows ran on (adp.evaluation.tables.robot_note)."""
 
 
-def row_name(record: RunRecord) -> str:
-    """The record's row: its ``label`` if it has one (and it is not None), else its method."""
-    label = getattr(record, "label", None)
-    return label if label is not None else record.method
-
-
 def compare(
     records: Iterable[RunRecord],
     method: str,
@@ -152,7 +145,7 @@ def compare(
             f"--method and --baseline are the same row {method!r}: nothing to compare"
         )
     records = drop_duplicates(records)
-    present = sorted({row_name(r) for r in records})
+    present = sorted({r.row for r in records})
     unknown = [n for n in dict.fromkeys((method, baseline)) if n not in present]
     if unknown:
         names = " and ".join(repr(n) for n in unknown)
@@ -166,11 +159,11 @@ def compare(
         lambda: defaultdict(list)
     )
     for r in records:
-        name = row_name(r)
+        name = r.row
         if name in (method, baseline):
             cells[(name, speed_key(r.max_speed))][(r.world_dir, r.world_id)].append(r)
-    robot = robot_note([r for r in records if row_name(r) in (method, baseline)])
-    check_one_policy_per_row(r for r in records if row_name(r) in (method, baseline))
+    robot = robot_note([r for r in records if r.row in (method, baseline)])
+    check_one_policy_per_row(r for r in records if r.row in (method, baseline))
 
     speeds_a = {s for (n, s) in cells if n == method}
     speeds_b = {s for (n, s) in cells if n == baseline}
@@ -335,7 +328,8 @@ def _runs_text(runs: tuple[int, int]) -> str:
     return f"{lo}" if lo == hi else f"{lo}-{hi}"
 
 
-def _signed(v: float, decimals: int) -> str:
+def signed(v: float, decimals: int) -> str:
+    """`v` with its sign and `decimals` decimals, a rounded-away negative as +0."""
     text = f"{v:+.{decimals}f}"
     return text.replace("-0." + "0" * decimals, "+0." + "0" * decimals) if decimals else text
 
@@ -355,8 +349,8 @@ def render_markdown(c: Comparison) -> str:
             lines.append(
                 f"| {speed_text(s.max_speed)} | {m.metric.label} | {s.n_worlds} "
                 f"| {_runs_text(s.runs_a)} / {_runs_text(s.runs_b)} "
-                f"| {m.mean_a:.{k}f} | {m.mean_b:.{k}f} | {_signed(m.mean_diff, k)} "
-                f"| [{_signed(m.ci_low, k)}, {_signed(m.ci_high, k)}] "
+                f"| {m.mean_a:.{k}f} | {m.mean_b:.{k}f} | {signed(m.mean_diff, k)} "
+                f"| [{signed(m.ci_low, k)}, {signed(m.ci_high, k)}] "
                 f"| {m.a_better} / {m.a_worse} / {m.equal} | {p_text(m.p_sign_flip, c.resamples)} |"
             )
     lines += [
