@@ -85,12 +85,18 @@ def ours(
 
 
 def load(paths: list[Path], plant: str) -> list[Any]:
-    """The runs of `paths` on `plant`, duplicates dropped (as ``adp export`` does)."""
-    from adp.evaluation.protocol import drop_duplicates
+    """The runs of `paths` on `plant`, duplicates dropped (as ``adp export`` does); with
+    ``adp export``'s refusals too: runs on one robot (one compute scale), one policy a row."""
+    from adp.evaluation.protocol import check_one_policy_per_row, drop_duplicates
     from adp.evaluation.results_file import read_records
+    from adp.evaluation.tables import robot_note
 
     every = [r for path in paths for r in read_records(path)]
-    return [r for r in drop_duplicates(every) if r.plant == plant]
+    records = [r for r in drop_duplicates(every) if r.plant == plant]
+    if records:
+        robot_note(records)
+        check_one_policy_per_row(records)
+    return records
 
 
 def _cells(records: list[Any]) -> tuple[dict[tuple[str, float], dict[str, float]], list[Any]]:

@@ -4,11 +4,14 @@ uniform-vs-DDP differences)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
-from adp.evaluation.records import RunRecord
+import pytest
+
+from adp.evaluation.records import ResultsError, RunRecord
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import barn_report  # noqa: E402
@@ -177,3 +180,13 @@ def test_a_difference_that_rounds_to_zero_is_printed_as_adp_compare_prints_it() 
     assert barn_report.delta_cell({"mean_diff": 0.0292, "ci": [0.0238, 0.0344]}, 4) == (
         "+0.0292 [+0.0238, +0.0344]"
     )
+
+
+def test_runs_on_two_compute_scales_are_refused_as_adp_export_refuses_them(tmp_path: Path) -> None:
+    path = tmp_path / "barn.jsonl"
+    slow = dataclasses.replace(
+        RunRecord.from_json(_run("MPPI", 1, 0, "barn", True, 0.3)), compute_scale=2.0
+    )
+    path.write_text(_run("MPPI", 0, 0, "barn", True, 0.3) + "\n" + slow.to_json() + "\n")
+    with pytest.raises(ResultsError, match="ran on 2 robots"):
+        barn_report.load([path], "barn")

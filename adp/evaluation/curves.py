@@ -533,12 +533,10 @@ def evaluate_archive(
         compute_time=cfg.env.compute_time,
         compute_scale=cfg.env.compute_scale,
     )
-    labelled = "label" in {f.name for f in dataclasses.fields(EvalPlan)}
     stop = stop if stop is not None else StopRequest()
     new: list[Any] = []
     for k, v in enumerate(versions, start=1):
         policy = str(folder / checkpoint_name(v))
-        extra = {"label": f"v{v}"} if labelled else {}
         plan = EvalPlan(
             method=m.name,
             world_dir=directory,
@@ -550,7 +548,7 @@ def evaluate_archive(
             policy=policy,
             env=env_cfg,
             actions=actions,
-            **extra,
+            label=f"v{v}",
         )
         print(f"adp curves: checkpoint v{v} ({k} of {len(versions)})", file=err)
         new += run_eval(plan, Path(out), workers=workers, stream=err, stop=stop)
