@@ -50,7 +50,7 @@ def beside_paper(
     """Per row of the paper's table (`kind` hard50 or ablation): our cell at its speed, as the
     table of that kind computes it (None where we have no runs), beside the paper's."""
     from adp.evaluation.cli import hard50_ids
-    from adp.evaluation.records import ResultsError
+    from adp.evaluation.records import NoRunsError
     from adp.evaluation.tables import HARD50_SOURCE, build_table
 
     speeds = sorted({s for _, s in paper})
@@ -67,9 +67,7 @@ def beside_paper(
                 world_ids=ids,
                 world_ids_source=HARD50_SOURCE,
             )
-        except ResultsError as exc:
-            if "none of the selected methods has runs" not in str(exc):
-                raise
+        except NoRunsError:
             table = None  # e.g. Table III before any variant is evaluated
     out = []
     for (method, speed), p in paper.items():
@@ -257,7 +255,12 @@ def trained(
 
     published: dict[str, dict[str, Any]] = {}
     for path in sorted(policies.glob("*.json")):
-        info = json.loads(path.read_text())
+        try:
+            info = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise SystemExit(
+                f"paper_tables.py: cannot read the published policy {path}: {exc}"
+            ) from None
         if isinstance(info, dict) and info.get("plant") == PLANT and "method" in info:
             published[info["method"]] = info
     rows = []

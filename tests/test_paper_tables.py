@@ -233,3 +233,9 @@ def test_a_row_without_a_speed_leaves_that_speeds_slot_empty(tmp_path: Path) -> 
     (unc,) = [line for line in text.splitlines() if line.startswith("| ADP-Unc |")]
     # its one speed stands under 2.0, the last of the speeds shown, not under 1.0
     assert "| – / – / +0.090 | – / – / +1.00 |" in unc
+
+
+def test_a_torn_published_policy_file_is_named(tmp_path: Path) -> None:
+    (tmp_path / "adp.json").write_text('{"policy": "p.pt", "method": ')
+    with pytest.raises(SystemExit, match=r"cannot read the published policy .*adp\.json"):
+        paper_tables.trained([], tmp_path)

@@ -51,6 +51,10 @@ class ResultsError(AdpError, ValueError):
     """A results file or an evaluation record is missing, malformed or inconsistent."""
 
 
+class NoRunsError(ResultsError):
+    """None of the rows a table or comparison asks for has runs in the records given."""
+
+
 class ResultsWarning(UserWarning):
     """Something in the results is suspicious but usable (truncated tail, uneven run counts)."""
 

@@ -43,7 +43,7 @@ from adp.evaluation.protocol import (
     summarize,
     trim_count,
 )
-from adp.evaluation.records import ResultsError, ResultsWarning, RunRecord
+from adp.evaluation.records import NoRunsError, ResultsError, ResultsWarning, RunRecord
 
 TABLE_KINDS = ("main", "hard50", "ablation")
 FORMATS = ("md", "tex", "csv")
@@ -359,7 +359,7 @@ def _speeds(records: Sequence[RunRecord], speeds: Sequence[float] | None) -> lis
     present = sorted({speed_key(r.max_speed) for r in records})
     if speeds is None:
         if not present:
-            raise ResultsError("none of the selected methods has runs")
+            raise NoRunsError("none of the selected methods has runs")
         return present
     out = sorted({speed_key(s) for s in speeds})
     if not out:
