@@ -250,6 +250,7 @@ def trained(
     `records`) are of another checkpoint version than the published one is marked stale."""
     import json
 
+    from adp.evaluation.protocol import speed_key
     from adp.evaluation.tables import ABLATION_ALIASES
     from adp.methods import METHODS, ddp_counterpart
 
@@ -272,11 +273,11 @@ def trained(
         tests = [p for p in pairs if p["method"] == method and p["worlds"] == "test"]
         info = published.get(method)
         met = None
-        if {round(p["max_speed"], 6) for p in tests} >= set(TARGET_SPEEDS):
+        if {speed_key(p["max_speed"]) for p in tests} >= set(TARGET_SPEEDS):
             met = all(
                 p["score"]["ci"][0] > 0 and p["success_pct"]["mean_diff"] > 0
                 for p in tests
-                if round(p["max_speed"], 6) in TARGET_SPEEDS
+                if speed_key(p["max_speed"]) in TARGET_SPEEDS
             )
         evaluated = sorted({r.policy_version for r in records or () if r.row == method} - {None})
         stale = (
@@ -316,16 +317,21 @@ def _slots(
     mark: Callable[[float, float], str],
 ) -> str:
     """One difference per speed shown, "–" where the row has none ("" for a row of none)."""
+    from adp.evaluation.paired import signed
+
     if not at:
         return ""
     return " / ".join(
-        f"{p[key + '_diff']:+.{digits}f}{mark(*p[key + '_ci'])}" if (p := at.get(s)) else "–"
+        f"{signed(p[key + '_diff'], digits)}{mark(*p[key + '_ci'])}" if (p := at.get(s)) else "–"
         for s in shown
     )
 
 
 def trained_markdown(rows: list[dict[str, Any]]) -> str:
-    shown = sorted({p["max_speed"] for r in rows for p in r["test"]}) or list(TARGET_SPEEDS)
+    from adp.evaluation.protocol import speed_key
+
+    shown = sorted({speed_key(p["max_speed"]) for r in rows for p in r["test"]})
+    shown = shown or list(TARGET_SPEEDS)
     speeds = " / ".join(f"{s:.1f}" for s in shown)
     lines = [
         "**Issue 15's trained policies on the barn robot**, each against its DDP counterpart "
@@ -349,7 +355,7 @@ def trained_markdown(rows: list[dict[str, Any]]) -> str:
             f"{r['updates']:,} updates, {r['wall_s'] / 60:.1f} min, "
             f"{r['sessions']} session{'s' if r['sessions'] != 1 else ''}"
         )
-        at = {p["max_speed"]: p for p in r["test"]}
+        at = {speed_key(p["max_speed"]): p for p in r["test"]}
         score = _slots(at, shown, "score", 3, mark)
         success = _slots(at, shown, "success", 2, mark)
         target = {True: "met", False: "missed", None: "not evaluated"}[r["target_met"]]

@@ -34,7 +34,7 @@ main() {
         --source "$SOURCE" --note "$note"
     log "evaluating $METHOD against $COUNTER, $runs runs per world"
     # on the default robot against its committed baselines, whatever the caller's environment
-    PLANT=barn BASE=results/eval/baselines_barn.jsonl.gz ADAPTATION=1 \
+    PLANT=barn BASE=results/eval/baselines_barn.jsonl.gz ADAPTATION=1 FIRST_PASS=1 \
         bash benchmarks/policies.sh "$name" "$METHOD" "$COUNTER" "$runs" 2
     log "tables"
     bash benchmarks/tables.sh >/dev/null

@@ -1,5 +1,5 @@
 """benchmarks/policies.sh, pipeline.sh and more_runs.sh, run in a scratch copy of their tree with
-a stub `adp` (and a stub interpreter for pipeline.sh's Python steps) that logs its arguments:
+a stub `adp` (and a stub interpreter for their own Python steps) that logs its arguments:
 which commands they run, in which order, on which robot, and what they refuse."""
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def _tree(tmp: Path) -> tuple[Path, dict[str, str]]:
     stub.chmod(0o755)
     log = tmp / "calls.log"
     env = {
-        **os.environ,
+        **{k: v for k, v in os.environ.items() if k != "FIRST_PASS"},
         "ADP": str(stub),
         "PYTHON": sys.executable,
         "STUB_LOG": str(log),
@@ -128,6 +128,7 @@ def test_pipeline_sh_runs_its_steps_on_the_barn_robot(tmp_path, caller_plant) ->
     _stub_steps(tmp_path)
     if caller_plant:
         env["PLANT"] = caller_plant  # left over from an issue-13 command
+        env["FIRST_PASS"] = "9"  # left over from a more_runs.sh step run by hand
     env["TRAIN"] = "0"
     done = subprocess.run(
         ["bash", "benchmarks/pipeline.sh", "log-mppi-adp"],
@@ -223,13 +224,11 @@ def test_more_runs_sh_adds_one_pass_at_a_time_over_every_published_method(tmp_pa
     # bad counts are named before anything runs
     log.unlink()
     for script, env_extra, said in (
-        (["more_runs.sh", "0"], {}, "RUNS must be a positive whole number, got '0'"),
-        (
-            ["baselines.sh", "2"],
-            {"FIRST_PASS": "x"},
-            "FIRST_PASS must be a positive whole number, got 'x'",
-        ),
-        (["policies.sh", "adp", "ADP", "DDP", "2"], {"FIRST_PASS": "0"}, "got '0'"),
+        (["more_runs.sh", "0"], {}, "got RUNS '0', FIRST '1'"),
+        (["more_runs.sh", "2", "1", "3"], {}, "1 <= FIRST <= RUNS; got RUNS '2', FIRST '3'"),
+        (["baselines.sh", "2"], {"FIRST_PASS": "x"}, "got RUNS '2', FIRST_PASS 'x'"),
+        (["policies.sh", "adp", "ADP", "DDP", "2"], {"FIRST_PASS": "0"}, "FIRST_PASS '0'"),
+        (["policies.sh", "adp", "ADP", "DDP", "2"], {"FIRST_PASS": "3"}, "FIRST_PASS '3'"),
     ):
         done = subprocess.run(
             ["bash", f"benchmarks/{script[0]}", *script[1:]], cwd=tmp_path,
@@ -237,3 +236,11 @@ def test_more_runs_sh_adds_one_pass_at_a_time_over_every_published_method(tmp_pa
         )  # fmt: skip
         assert done.returncode != 0 and said in done.stderr
     assert [c for c in _calls(log) if c.startswith("eval")] == []
+    # FIRST: from pass 2 on, the passes before it are not checked again
+    done = subprocess.run(
+        ["bash", "benchmarks/more_runs.sh", "3", "1", "2"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    runs = {c.split("--runs ")[1].split()[0] for c in _calls(log) if c.startswith("eval")}
+    assert runs == {"2", "3"}
