@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -309,20 +308,19 @@ def trained(
     return rows
 
 
-def _slots(
-    at: dict[float, dict[str, Any]],
-    shown: list[float],
-    key: str,
-    digits: int,
-    mark: Callable[[float, float], str],
-) -> str:
+def _mark(lo: float, hi: float) -> str:
+    """° after a difference whose interval includes zero."""
+    return "" if lo > 0 or hi < 0 else "°"
+
+
+def _slots(at: dict[float, dict[str, Any]], shown: list[float], key: str, digits: int) -> str:
     """One difference per speed shown, "–" where the row has none ("" for a row of none)."""
     from adp.evaluation.paired import signed
 
     if not at:
         return ""
     return " / ".join(
-        f"{signed(p[key + '_diff'], digits)}{mark(*p[key + '_ci'])}" if (p := at.get(s)) else "–"
+        f"{signed(p[key + '_diff'], digits)}{_mark(*p[key + '_ci'])}" if (p := at.get(s)) else "–"
         for s in shown
     )
 
@@ -343,10 +341,6 @@ def trained_markdown(rows: list[dict[str, Any]]) -> str:
         f"| Method | policy | trained | vs | score Δ {speeds} | success Δ (points) | target |",
         "|:--|:--|:--|:--|:--|:--|:--|",
     ]
-
-    def mark(lo: float, hi: float) -> str:
-        return "" if lo > 0 or hi < 0 else "°"
-
     for r in rows:
         if r["policy"] is None:
             lines.append(f"| {r['method']} | – | not yet | {r['counterpart']} | – | – | – |")
@@ -356,8 +350,8 @@ def trained_markdown(rows: list[dict[str, Any]]) -> str:
             f"{r['sessions']} session{'s' if r['sessions'] != 1 else ''}"
         )
         at = {speed_key(p["max_speed"]): p for p in r["test"]}
-        score = _slots(at, shown, "score", 3, mark)
-        success = _slots(at, shown, "success", 2, mark)
+        score = _slots(at, shown, "score", 3)
+        success = _slots(at, shown, "success", 2)
         target = {True: "met", False: "missed", None: "not evaluated"}[r["target_met"]]
         if r["stale"]:
             versions = ", ".join(map(str, r["evaluated_versions"]))
