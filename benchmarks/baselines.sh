@@ -25,11 +25,8 @@ WORK=results/eval/$NAME.jsonl
 OUT=$WORK.gz
 METHODS=(DDP MPPI-DDP DWA-DDP DWA MPPI Log-MPPI-DDP Log-MPPI)
 FIRST=${FIRST_PASS:-1}  # FIRST_PASS=k: passes k..RUNS only (benchmarks/more_runs.sh)
-if ! [[ "$FIRST" =~ ^[1-9][0-9]*$ && "$RUNS" =~ ^[1-9][0-9]*$ ]] || ((FIRST > RUNS)); then
-    echo "baselines.sh: RUNS and FIRST_PASS must be whole numbers, 1 <= FIRST_PASS <= RUNS;" \
-        "got RUNS '$RUNS', FIRST_PASS '$FIRST'" >&2
-    exit 2
-fi
+source benchmarks/passes.sh
+check_passes baselines.sh "$RUNS" "$FIRST" FIRST_PASS || exit 2
 "${PYTHON:-.venv/bin/python}" benchmarks/workcopy.py open "$OUT" "$WORK"
 for r in $(seq "$FIRST" "$RUNS"); do
     for m in "${METHODS[@]}"; do

@@ -23,9 +23,9 @@ main() {
     cd "$(dirname "${BASH_SOURCE[0]}")/.."
     local usage="usage: bash benchmarks/more_runs.sh RUNS [WORKERS] [FIRST]"
     local runs=${1:?$usage} workers=${2:-2} first=${3:-1} r name
-    if ! [[ "$runs" =~ ^[1-9][0-9]*$ && "$first" =~ ^[1-9][0-9]*$ ]] || ((first > runs)); then
-        echo "more_runs.sh: RUNS and FIRST must be whole numbers, 1 <= FIRST <= RUNS;" \
-            "got RUNS '$runs', FIRST '$first' ($usage)" >&2
+    source benchmarks/passes.sh
+    if ! check_passes more_runs.sh "$runs" "$first" FIRST; then
+        echo "$usage" >&2
         return 2
     fi
     source benchmarks/adp_methods.sh

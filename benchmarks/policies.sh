@@ -30,11 +30,8 @@ main() {
     local name=${1:?$usage} method=${2:?$usage} counter=${3:?$usage}
     local runs=${4:-2} workers=${5:-2} speeds=${6:-1.0,1.5,2.0}
     local first=${FIRST_PASS:-1}  # FIRST_PASS=k: passes k..RUNS only (benchmarks/more_runs.sh)
-    if ! [[ "$first" =~ ^[1-9][0-9]*$ && "$runs" =~ ^[1-9][0-9]*$ ]] || ((first > runs)); then
-        echo "policies.sh: RUNS and FIRST_PASS must be whole numbers, 1 <= FIRST_PASS <= RUNS;" \
-            "got RUNS '$runs', FIRST_PASS '$first'" >&2
-        return 2
-    fi
+    source benchmarks/passes.sh
+    check_passes policies.sh "$runs" "$first" FIRST_PASS || return 2
     local adp=${ADP:-.venv/bin/adp} py=${PYTHON:-.venv/bin/python}
     local policy=results/policies/$name.pt config=results/policies/$name.yaml
     local work=results/eval/$name.jsonl

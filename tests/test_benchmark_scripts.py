@@ -33,7 +33,8 @@ esac
 
 def _tree(tmp: Path) -> tuple[Path, dict[str, str]]:
     (tmp / "benchmarks").mkdir()
-    scripts = ("policies.sh", "pipeline.sh", "more_runs.sh", "baselines.sh", "adp_methods.sh")
+    scripts = ("policies.sh", "pipeline.sh", "more_runs.sh", "baselines.sh", "adp_methods.sh",
+               "passes.sh")  # fmt: skip
     for name in (*scripts, "workcopy.py"):
         shutil.copy(REPO / "benchmarks" / name, tmp / "benchmarks" / name)
     (tmp / "results" / "eval").mkdir(parents=True)
