@@ -160,3 +160,23 @@ def test_load_latest_with_vanished_file(tmp_path: Path) -> None:
     (tmp_path / "policy-000001.pt").unlink()
     with pytest.raises(CheckpointError, match=r"policy-000001\.pt: no such checkpoint"):
         ckpt.load_latest(tmp_path)
+
+
+def test_policy_argument_resolves_a_run_or_checkpoint_folder(tmp_path: Path) -> None:
+    """`adp eval --policy` takes a checkpoint file, a run directory (its checkpoints folder, in
+    the run-directory layout of adp.rundir) or a checkpoints folder; an empty one is an error
+    that names it."""
+    from adp.evaluation.episode import resolve_policy_path
+    from adp.rundir import RunDir
+
+    run = tmp_path / "run"
+    folder = RunDir(run).checkpoints_dir
+    publish(folder, 3)
+    newest = str(publish(folder, 4))
+    assert resolve_policy_path(str(run)) == newest
+    assert resolve_policy_path(str(folder)) == newest
+    assert resolve_policy_path(newest) == newest
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(CheckpointError, match="empty: no published checkpoint"):
+        resolve_policy_path(str(empty))

@@ -49,8 +49,10 @@ def resolve_policy_path(policy: str) -> str:
     if not path.is_dir():
         return policy
     from adp.checkpoints import read_latest
+    from adp.rundir import RunDir
 
-    folder = path / "checkpoints" if (path / "checkpoints").is_dir() else path
+    run_checkpoints = RunDir(path).checkpoints_dir
+    folder = run_checkpoints if run_checkpoints.is_dir() else path
     latest = read_latest(folder)
     if latest is None:
         raise CheckpointError(f"{path}: no published checkpoint (no latest.json in {folder})")
