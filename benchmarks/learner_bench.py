@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 import torch
+from bench_io import write_result
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from adp.fileio import atomic_write_json  # noqa: E402
 from adp.policy import ActorSpec, PolicyRunner, build_actor, set_initial_action  # noqa: E402
 from learner.nstep import nstep_transitions  # noqa: E402
 from learner.replay import make_replay_buffer, nstep_tensordict  # noqa: E402
@@ -298,10 +298,7 @@ def main() -> None:
         f" transitions/s ({ingest['ms_per_200_step_episode']:.2f} ms per 200-step episode)"
     )
     print(f"policy inference (1 thread, one obs): {statistics.median(lat):.0f} us")
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out, result)
-    print(f"wrote {out}")
+    write_result(Path(args.json), result, indent=2)
 
 
 if __name__ == "__main__":
