@@ -3,8 +3,7 @@
 A scene of circular obstacles is ray-cast analytically (adp.planning.synthetic), the scan grid
 is built once, and each planner plans with the DDP schedule (T = 2 s, N = 20, p = 1.7) toward a
 goal beyond the obstacles; then (--drive) each planner steers a kinematic robot through the
-scene at 20 Hz, the scan ray-cast again from every pose.  This is what the README's main job
-runs until the simulation exists."""
+scene at 20 Hz, the scan ray-cast again from every pose: the planners without the simulator."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ Jackal", "Planners").
 
 Each dataclass is one section of the flat ``"section.field"`` dict that the C binding reads;
 the binding is the one place that validates values (it raises ValueError naming the setting),
-and ``tests/test_planning_settings.py`` checks that these defaults equal the binding's.
+and ``tests/test_planning_planners.py`` checks that these defaults equal the binding's.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Difficulty metrics of a world, in the order of the official metrics files.
 
 The official files hold five: distance to closest obstacle, average visibility, dispersion,
-characteristic dimension, tortuosity.  Two are reproduced here exactly (checked against all
-300 official worlds by tests/test_worlds_metrics.py):
+characteristic dimension, tortuosity.  Two are reproduced here exactly (checked against every
+third of the 300 official worlds by tests/test_worlds_optimal_time.py):
 
 - distance to closest obstacle: the mean over the path cells (the repeated first cell
   included) of the Euclidean distance, in cells, to the nearest obstacle of the grid dilated
