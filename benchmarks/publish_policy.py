@@ -78,6 +78,15 @@ def budget(run: Path, gap: float, version: int | None = None) -> dict:
     }
 
 
+def _in_repo(path: Path) -> str:
+    """`path` relative to the repository when it is inside it, else absolute."""
+    full = path.resolve()
+    try:
+        return str(full.relative_to(ROOT.resolve()))
+    except ValueError:
+        return str(full)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", type=Path, help="the run directory (adp local --run-dir)")
@@ -149,14 +158,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.skip_curves:
         return 0
     open_copy(packed, heldout)  # go on from the committed evaluations
+    # run from the repository, naming its files from there: the curves' JSON records the run
+    # and the held-out file as given, and a committed one should not name this machine's paths
     cmd = [
-        args.adp, "curves", str(run), "--eval-archive", "--method", args.method,
+        args.adp, "curves", _in_repo(run), "--eval-archive", "--method", args.method,
         "--ids", HELDOUT_IDS, "--max-speed", HELDOUT_SPEEDS, "--runs", "1",
-        "--workers", str(args.workers), "--heldout", str(heldout),
-        "--out", str(OUT / f"{name}_curves.png"),
+        "--workers", str(args.workers), "--heldout", _in_repo(heldout),
+        "--out", _in_repo(OUT / f"{name}_curves.png"),
     ]  # fmt: skip
     print(" ".join(cmd), file=sys.stderr)
-    subprocess.run(cmd, check=True)
+    subprocess.run(cmd, check=True, cwd=ROOT)
     pack(heldout, packed)
     return 0
 

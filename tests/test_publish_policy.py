@@ -187,3 +187,35 @@ def test_packing_leaves_a_committed_file_that_holds_the_runs_already(tmp_path) -
         f.write(b'{"run": 2}\n')
     workcopy.pack(work, packed)
     assert gzip.decompress(packed.read_bytes()) == work.read_bytes()
+
+
+def test_curves_are_made_from_the_repository_with_its_paths(tmp_path, monkeypatch) -> None:
+    """`adp curves` runs in the repository and is given paths inside it relative to it, so
+    that the committed curves' JSON (which records the run and held-out file as given) names
+    no machine's directories; a run outside the repository is named in full."""
+    repo = tmp_path / "repo"
+    out = repo / "results" / "policies"
+    _fake_run(repo / "runs" / "r", gap=300.0)
+    monkeypatch.setattr(publish_policy, "ROOT", repo)
+    monkeypatch.setattr(publish_policy, "OUT", out)
+    calls = []
+
+    def fake_run(cmd, check, cwd):
+        calls.append((cmd, cwd))
+        held = Path(cwd) / cmd[cmd.index("--heldout") + 1]
+        held.write_text("")  # what adp curves would append its runs to
+
+    monkeypatch.setattr(publish_policy.subprocess, "run", fake_run)
+    monkeypatch.chdir(tmp_path)  # the caller's directory is not the repository
+    assert publish_policy.main(["repo/runs/r", "dbg", "ADP", "--source", "x"]) == 0
+    ((cmd, cwd),) = calls
+    assert cwd == repo
+    assert cmd[2] == "runs/r"
+    assert cmd[cmd.index("--heldout") + 1] == "results/policies/dbg_heldout.jsonl"
+    assert cmd[cmd.index("--out") + 1] == "results/policies/dbg_curves.png"
+    assert (out / "dbg_heldout.jsonl.gz").exists()
+    outside = tmp_path / "elsewhere"
+    shutil.copytree(repo / "runs" / "r", outside)
+    calls.clear()
+    assert publish_policy.main([str(outside), "dbg2", "ADP", "--source", "x"]) == 0
+    assert calls[0][0][2] == str(outside.resolve())
