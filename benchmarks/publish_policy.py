@@ -236,10 +236,12 @@ def _check_heldout(packed: Path, heldout: Path, run: Path) -> None:
         if not path.exists():
             continue
         records = read_records(path)
+        # adp curves runs in the repository (main), so a relative policy path is from there
         other = {
             r.policy_path
             for r in records
-            if r.policy_path is not None and not Path(r.policy_path).resolve().is_relative_to(mine)
+            if r.policy_path is not None
+            and not (ROOT / r.policy_path).resolve().is_relative_to(mine)
         }
         if other:
             raise SystemExit(

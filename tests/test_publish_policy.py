@@ -214,6 +214,15 @@ def test_curves_are_made_from_the_repository_with_its_paths(tmp_path, monkeypatc
     assert cmd[cmd.index("--heldout") + 1] == "results/policies/dbg_heldout.jsonl"
     assert cmd[cmd.index("--out") + 1] == "results/policies/dbg_curves.png"
     assert (out / "dbg_heldout.jsonl.gz").exists()
+    # Published again from elsewhere, its held-out runs (named from the repository, as adp
+    # curves records them there) are this run's own, not another run's.
+    from eval_support import make_record
+
+    own = make_record(policy_path="runs/r/checkpoints/archive/policy-000001.pt",
+                      policy_created_unix=1.5)  # fmt: skip
+    (out / "dbg_heldout.jsonl").write_text(own.to_json() + "\n")
+    (out / "dbg_heldout.jsonl.gz").unlink()
+    assert publish_policy.main(["repo/runs/r", "dbg", "ADP", "--source", "x"]) == 0
     outside = tmp_path / "elsewhere"
     shutil.copytree(repo / "runs" / "r", outside)
     calls.clear()
