@@ -60,7 +60,12 @@ def entry() -> int:
     """The ``adp`` program (the console script and ``python -m adp.cli``): :func:`main`, then,
     however it ended, the stop signals ignored while the interpreter exits (see
     :func:`adp.jobenv.ignore_stop_signals`; not in :func:`main`, which the tests call
-    in-process)."""
+    in-process).  A command's own block of handled stop signals also ends in ignoring them
+    (:func:`adp.jobenv.exit_ignoring_stop_signals`), so that none comes between its end and
+    this one."""
+    from adp.jobenv import exit_ignoring_stop_signals
+
+    exit_ignoring_stop_signals()
     try:
         return main()
     finally:

@@ -120,11 +120,28 @@ def ignore_stop_signals() -> None:
         signal.signal(sig, signal.SIG_IGN)
 
 
+_EXITING_IGNORES = False
+"""Whether this process is the ``adp`` program (:func:`exit_ignoring_stop_signals`): a command's
+block of handled stop signals then ends in ignoring them, not in their default action."""
+
+
+def exit_ignoring_stop_signals() -> None:
+    """Called by the ``adp`` program before its command: a command whose stop signals are
+    handled in a block (:func:`stop_signals_handled`, which wraps the whole command) has
+    finished its work when the block ends, so a signal after it must not kill the process
+    on its way out (see :func:`ignore_stop_signals`); the default action would be back
+    between the block's end and the program's exit."""
+    global _EXITING_IGNORES
+    _EXITING_IGNORES = True
+
+
 @contextmanager
 def stop_signals_handled(handler: Callable[[int], None]) -> Iterator[None]:
     """``handler(signum)`` for STOP_SIGNALS during a block, the previous handlers restored
-    after it (for commands that also run inside other programs, such as the tests).  Outside
-    the main thread, where handlers cannot be set, it installs nothing."""
+    after it (for commands that also run inside other programs, such as the tests), except
+    that in the ``adp`` program a default action is replaced by ignoring the signal
+    (:func:`exit_ignoring_stop_signals`).  Outside the main thread, where handlers cannot be
+    set, it installs nothing."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -133,6 +150,8 @@ def stop_signals_handled(handler: Callable[[int], None]) -> Iterator[None]:
         yield
     finally:
         for s, h in old.items():
+            if _EXITING_IGNORES and h in (signal.SIG_DFL, None):
+                h = signal.SIG_IGN
             signal.signal(s, h)
 
 

@@ -137,3 +137,51 @@ def test_eval_worker_settles_the_heap_once_its_environment_is_built(
         for env, _ in runner._worker["envs"].values():
             env.close()
         runner._worker.clear()
+
+
+_SIGNAL_AFTER_BLOCK = """
+import os, signal, sys
+from adp import jobenv
+if sys.argv[1] == "program":
+    jobenv.exit_ignoring_stop_signals()
+with jobenv.stop_signals_noted() as caught:
+    os.kill(os.getpid(), signal.SIGUSR1)
+assert caught == [signal.SIGUSR1], caught
+os.kill(os.getpid(), signal.SIGUSR1)  # after the command's block: its work is done
+print("exited on its own")
+"""
+
+
+@pytest.mark.parametrize("mode", ["program", "library"])
+def test_a_stop_signal_after_the_commands_block(mode: str) -> None:
+    """In the adp program (adp.cli.entry) a stop signal after a command's block of handled
+    stop signals is ignored, not its default action, which would kill the process on its way
+    out; used as a library (the tests), the block puts the previous handlers back."""
+    p = subprocess.run(
+        [sys.executable, "-c", _SIGNAL_AFTER_BLOCK, mode],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    if mode == "program":
+        assert (p.returncode, p.stdout.strip()) == (0, "exited on its own"), p.stderr
+    else:
+        assert p.returncode == -10 and not p.stdout, (p.returncode, p.stdout, p.stderr)
+
+
+def test_a_block_puts_a_handler_other_than_the_default_back(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import signal
+
+    from adp import jobenv
+
+    monkeypatch.setattr(jobenv, "_EXITING_IGNORES", True)
+    mine = lambda signum, frame: None  # noqa: E731
+    old = signal.signal(signal.SIGUSR2, mine)
+    try:
+        with jobenv.stop_signals_noted():
+            assert signal.getsignal(signal.SIGUSR2) is not mine
+        assert signal.getsignal(signal.SIGUSR2) is mine
+    finally:
+        signal.signal(signal.SIGUSR2, old)
