@@ -7,9 +7,13 @@ writes PREFIX.md and PREFIX.json (default results/tables/plant_change_barn).  Th
 found by the layout pipeline/replant.sh leaves: each ``results/OLD/eval/X.jsonl.gz`` (the
 baselines as ``baselines_OLD``) beside ``results/eval/X.jsonl.gz`` (``baselines_NEW``), and
 each ``results/eval/ideal/X.jsonl.gz``, which holds the ideal-plant policies' runs on both
-robots.  Within one pair of files a row (method or label) is compared with itself: the same
-method with the same policy and seeds, only the plant differs, on the test worlds both have.
-A pair without runs on one of the two plants is named and skipped.
+robots.  A policy trained again on the new robot has its results/eval/X.* replaced by the new
+policy's; the old policy's runs on the new robot are then kept in
+``results/eval/OLD-trained/X.jsonl.gz``, which is paired in their place.  Within one pair of
+files a row (method or label) is compared with itself: the same method with the same policy
+and seeds, only the plant differs, on the test worlds both have.  A pair without runs on one
+of the two plants, or whose row names another policy on each (version and publication time
+differ), is named and skipped.
 """
 
 from __future__ import annotations
@@ -37,10 +41,37 @@ def file_pairs(old: str, new: str, root: Path = ROOT) -> list[tuple[str, Path, P
     for f in sorted((root / "results" / old / "eval").glob("*.jsonl.gz")):
         name = f.name.removesuffix(".jsonl.gz")
         target = f"baselines_{new}" if name == f"baselines_{old}" else name
-        pairs.append((target, f, root / "results/eval" / f"{target}.jsonl.gz"))
+        kept = root / "results/eval" / f"{old}-trained" / f"{target}.jsonl.gz"
+        if kept.is_file():
+            pairs.append((f"{old}-trained/{target}", f, kept))
+        else:
+            pairs.append((target, f, root / "results/eval" / f"{target}.jsonl.gz"))
     for f in sorted((root / "results/eval/ideal").glob("*.jsonl.gz")):
         pairs.append((f"ideal/{f.name.removesuffix('.jsonl.gz')}", f, f))
     return pairs
+
+
+def _policies(records: Any) -> set[tuple[int | None, float | None]]:
+    """The (version, publication time) of the policies that made these runs."""
+    return {(r.policy_version, r.policy_created_unix) for r in records}
+
+
+def _same_policy(
+    a: set[tuple[int | None, float | None]], b: set[tuple[int | None, float | None]]
+) -> bool:
+    """One policy on both sides: the same version, and the same publication time where both
+    runs recorded one (older records have none)."""
+    if len(a) != 1 or len(b) != 1:
+        return a == b
+    (va, ta), (vb, tb) = next(iter(a)), next(iter(b))
+    return va == vb and (ta is None or tb is None or abs(ta - tb) < 1e-3)
+
+
+def _versions(p: set[tuple[int | None, float | None]]) -> str:
+    return ", ".join(
+        "none" if v is None else f"v{v}" + ("" if t is None else f" (published at unix {t:.0f})")
+        for v, t in sorted(p, key=str)
+    )
 
 
 def _tagged(records: list[Any], tag: str) -> list[Any]:
@@ -65,6 +96,15 @@ def changes(old: str, new: str, root: Path = ROOT) -> tuple[list[dict[str, Any]]
             skipped.append(f"{name}: no test-world runs on {old if not before else new}")
             continue
         for row in sorted({r.row for r in before} & {r.row for r in after}):
+            was = _policies(r for r in before if r.row == row)
+            now = _policies(r for r in after if r.row == row)
+            if not _same_policy(was, now):
+                skipped.append(
+                    f"{row} in {name}: {fnew.relative_to(root)} holds policy {_versions(now)}, "
+                    f"{fold.relative_to(root)} policy {_versions(was)} (trained again: the old "
+                    f"policy's runs on {new} belong in results/eval/{old}-trained/{name}.jsonl.gz)"
+                )
+                continue
             recs = _tagged([r for r in after if r.row == row], new)
             recs += _tagged([r for r in before if r.row == row], old)
             for p in paired_rows(recs, f"{row} @{new}", f"{row} @{old}", across_robots=True):
@@ -113,7 +153,8 @@ def markdown(rows: list[dict[str, Any]], skipped: list[str], old: str, new: str)
     lines.append("")
     lines.append(
         "A failed run counts 50 s in the time. Runs: results/"
-        f"{old}/eval/ (the {old} robot) and results/eval/ (the {new} robot)."
+        f"{old}/eval/ (the {old} robot) and results/eval/ (the {new} robot; "
+        f"results/eval/{old}-trained/ for a policy trained on {old} and again since)."
     )
     for note in skipped:
         lines.append(f"Not compared: {note}.")

@@ -106,3 +106,28 @@ def test_plant_change_pairs_each_method_with_itself(tmp_path: Path) -> None:
     assert "| ADP | adp | 1.5 | 6 | 2 → 1 |" in text
     assert "Not compared: adp-unc" in text
     json.dumps(rows)  # the JSON output holds plain data
+
+
+def test_plant_change_keeps_a_retrained_policys_predecessor_apart(tmp_path: Path) -> None:
+    """A policy trained again on the new robot: its predecessor's runs on the new robot (kept
+    under results/eval/OLD-trained/) are paired with its runs on the old one; a file whose
+    row is another policy on each robot is not paired, and the note says why."""
+    worlds = split_ids("test")[:4]
+    pol_old = [_line("ADP-Unc", w, 0, "barn-v1", True, 12.0) for w in worlds]
+    kept = [_line("ADP-Unc", w, 0, "barn", w != worlds[0], 12.0) for w in worlds]
+    retrained = [
+        line.replace('"policy_version": 3', '"policy_version": 7')
+        for line in (_line("ADP-Unc", w, 0, "barn", True, 11.0) for w in worlds)
+    ]
+    assert all('"policy_version": 7' in line for line in retrained)
+    _gz(tmp_path / "results/barn-v1/eval/adp-unc.jsonl.gz", pol_old)
+    _gz(tmp_path / "results/eval/adp-unc.jsonl.gz", retrained)
+    rows, skipped = plant_change.changes("barn-v1", "barn", tmp_path)
+    assert rows == []
+    assert len(skipped) == 1 and skipped[0].startswith("ADP-Unc in adp-unc: results/eval/adp-unc")
+    assert "policy v7" in skipped[0] and "policy v3" in skipped[0]
+    _gz(tmp_path / "results/eval/barn-v1-trained/adp-unc.jsonl.gz", kept)
+    rows, skipped = plant_change.changes("barn-v1", "barn", tmp_path)
+    assert skipped == []
+    assert {(r["file"], r["row"]) for r in rows} == {("barn-v1-trained/adp-unc", "ADP-Unc")}
+    assert rows[0]["success_pct"]["mean_diff"] == pytest.approx(-25.0)
