@@ -25,7 +25,10 @@
 # study's runs (results/eval/compute_scale.jsonl.gz) results/tables/compute_scale.*
 # (pipeline/compute_scale_report.py). Once a plant has been replaced (pipeline/replant.sh), each
 # method on the barn robot against itself on the old one: results/tables/plant_change_barn.*
-# (pipeline/plant_change.py).
+# (pipeline/plant_change.py; a policy trained again since: its predecessor's runs on the barn
+# robot, results/eval/barn-v1-trained/). Each schedule policy's decisions at the bounds of its
+# action ranges, in finished and failed runs: results/tables/action_bounds_barn.*
+# (pipeline/action_bounds.py).
 set -euo pipefail
 
 main() {
@@ -98,6 +101,11 @@ main() {
     if compgen -G "results/barn-v1/eval/*.jsonl.gz" >/dev/null; then
         "$py" pipeline/plant_change.py --old barn-v1 --new barn \
             --out "$out/plant_change_barn" >/dev/null
+    fi
+    # Where each schedule policy's decisions sit in its action box, in the runs it finished and
+    # in those it failed (pipeline/action_bounds.py, from the adaptation traces).
+    if compgen -G "results/adaptation/*_barn.jsonl.gz" >/dev/null; then
+        "$py" pipeline/action_bounds.py --out "$out/action_bounds_barn"
     fi
     if [ -f results/eval/compute_scale.jsonl.gz ]; then
         "$py" pipeline/compute_scale_report.py --out "$out/compute_scale" >/dev/null

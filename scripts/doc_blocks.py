@@ -550,6 +550,112 @@ def plant_change(root: Path, rel: str = "results/tables/plant_change_barn.json")
     ])  # fmt: skip
 
 
+@generator("failures")
+def failures(root: Path, rel: str, reverse: str | None = None) -> str:
+    """Per speed, how many worlds `adp failures` found where row A fails and row B never does
+    (and where A fails more often), with the reverse listing's counts beside them if given,
+    and the traced runs: when each ended, how close to an obstacle, the schedule it chose last."""
+    d = load(root, rel)
+    a, b = d["method"], d["baseline"]
+    rev = load(root, reverse) if reverse else None
+
+    def counts(doc: dict[str, Any]) -> dict[float, tuple[int, int, list[int]]]:
+        out: dict[float, tuple[int, int, list[int]]] = {}
+        for w in doc["worlds"]:
+            only, more, every = out.get(w["max_speed"], (0, 0, []))
+            if w["only_method_fails"]:
+                only += 1
+                if w["fails_a"] == w["runs_a"]:
+                    every = [*every, w["world_id"]]
+            else:
+                more += 1
+            out[w["max_speed"]] = (only, more, every)
+        return out
+
+    mine, theirs = counts(d), counts(rev) if rev else {}
+    # the speeds A's listing covers (a listing has none for a speed where A never fails more)
+    speeds = sorted(set(mine) | {w["max_speed"] for w in d["traces"]})
+    head = ["m/s", f"worlds: {a} fails, {b} never", f"{a} fails more often"]
+    if rev:
+        head += [f"worlds: {b} fails, {a} never", f"{b} fails more often"]
+    head.append(f"worlds where {a} fails every run and {b} none")
+    rows = []
+    for sp in speeds:
+        only, more, every = mine.get(sp, (0, 0, []))
+        row: list[Any] = [f"{sp:g}", only, more]
+        if rev:
+            r_only, r_more, _ = theirs.get(sp, (0, 0, []))
+            row += [r_only, r_more]
+        row.append(", ".join(str(w) for w in sorted(every)) or "none")
+        rows.append(row)
+    parts = [table(head, rows, "r" * (len(head) - 1) + "l")]
+    traced = []
+    for t in d["traces"]:
+        tj = load(root, t["json"])
+        last = tj["last_decisions"][-1] if tj.get("last_decisions") else None
+        feas = f"{last['n_feasible']} of {last['n_samples']}" if last else "–"
+        T, N, pp, al = t["last_params"][-1]
+        traced.append((f"{t['max_speed']:g}", t["world_id"], t["seed"],
+                       f(tj["record"]["time_s"], 1), f(tj["record"]["optimal_time_s"], 1),
+                       "yes" if t["reproduced"] else "no",
+                       f(t["nearest_obstacle_m"], 2), f"{T:.2f}, {N:.0f}, {pp:.2f}, {al:.2f}",
+                       feas, f"[drawing](../{t['png']})"))  # fmt: skip
+    if traced:
+        parts.append(table(
+            ("m/s", "world", "seed", "ended at (s)", "optimal time (s)", "replay reproduced",
+             "end to obstacle (m)", "last schedule T, N, p, alpha",
+             "samples collision-free at the last decision", "trace"),
+            traced, "rrrrrlrlll",
+        ))  # fmt: skip
+    parts.append(source(rel, *([reverse] if reverse else [])))
+    return "\n\n".join(parts)
+
+
+@generator("action-bounds")
+def action_bounds(
+    root: Path, rel: str = "results/tables/action_bounds_barn.json", names: str = ""
+) -> str:
+    """Each schedule policy's (or those of the comma-separated `names`) share of decisions at
+    the coarse corner of its action box and its median first interval, in the runs it
+    finished and those it failed, by speed and at equal clutter (action_bounds.py)."""
+    d = load(root, rel)
+    wanted = [n for n in names.split(",") if n]
+    reps = [r for r in d["policies"] if not wanted or r["name"] in wanted]
+    if wanted and len(reps) != len(wanted):
+        missing = sorted(set(wanted) - {r["name"] for r in reps})
+        raise GenerateError(f"{rel}: no policy {', '.join(missing)}")
+
+    def share(s: dict[str, Any], key: str) -> str:
+        return pct(s[key]) if s["decisions"] else "–"
+
+    rows = []
+    for rep in reps:
+        for speed, o in rep["by_speed"].items():
+            ok, bad = o["success"], o["failure"]
+            rows.append((rep["name"], speed, f"{ok['runs']} / {bad['runs']}",
+                         share(ok, "coarse_corner"), share(bad, "coarse_corner"),
+                         share(bad, "coarse_corner_last"),
+                         f(ok["dt_first_median"], 3), f(bad["dt_first_median"], 3) if bad["decisions"] else "–",
+                         f(rep["ddp_dt_first"], 4)))  # fmt: skip
+    head = ("policy", "m/s", "runs finished / failed", "coarse corner, finished",
+            "coarse corner, failed", "failed, last 5 s", "dt_1 median (s), finished",
+            "dt_1 median (s), failed", "DDP's dt_1 (s)")  # fmt: skip
+    bins = [(rep["name"], f"{b['free_lo']:.2f}-{b['free_hi']:.2f}",
+             f"{b['success']['decisions']:,} / {b['failure']['decisions']:,}",
+             share(b["success"], "coarse_corner"), share(b["failure"], "coarse_corner"))
+            for rep in reps for b in rep["by_free_space"]]  # fmt: skip
+    return "\n\n".join([
+        table(head, rows, "lrrrrrrrr"),
+        "At equal clutter, in quartiles of the free space over each policy's decisions:",
+        table(("policy", "free space", "decisions finished / failed", "coarse corner, finished",
+               "coarse corner, failed"), bins, "llrrr"),  # fmt: skip
+        "Coarse corner: the share of decisions with T at the top of its range and N and p at the "
+        "bottom of theirs (the fewest, longest integration steps, uniform from the robot on); "
+        "last 5 s: the last 20 decisions of each failed run. "
+        f"{source(rel)}",
+    ])  # fmt: skip
+
+
 @generator("adaptation")
 def adaptation(root: Path, rel: str) -> str:
     d = load(root, rel)
