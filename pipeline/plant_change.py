@@ -3,7 +3,8 @@ the new one, paired per world (new − old), as ``adp compare`` pairs two rows:
 
     python pipeline/plant_change.py [--old barn-v1] [--new barn] [--out PREFIX]
 
-writes PREFIX.md and PREFIX.json (default results/tables/plant_change_barn).  The records are
+writes PREFIX.md and PREFIX.json (default results/tables/plant_change_barn); a policy trained
+again on the new robot also gets its new policy paired with its predecessor there.  The records are
 found by the layout pipeline/replant.sh leaves: each ``results/OLD/eval/X.jsonl.gz`` (the
 baselines as ``baselines_OLD``) beside ``results/eval/X.jsonl.gz`` (``baselines_NEW``), and
 each ``results/eval/ideal/X.jsonl.gz``, which holds the ideal-plant policies' runs on both
@@ -115,6 +116,63 @@ def changes(old: str, new: str, root: Path = ROOT) -> tuple[list[dict[str, Any]]
     return rows, skipped
 
 
+def retrained(old: str, new: str, root: Path = ROOT) -> list[dict[str, Any]]:
+    """One row per (policy trained again on NEW, table row, speed): the new policy − the old
+    one, both on the NEW robot, paired per test world (results/eval/X.jsonl.gz against
+    results/eval/OLD-trained/X.jsonl.gz)."""
+    from adp.worlds.splits import split_ids
+
+    test = set(split_ids("test"))
+    rows: list[dict[str, Any]] = []
+    for fold in sorted((root / "results/eval" / f"{old}-trained").glob("*.jsonl.gz")):
+        name = fold.name.removesuffix(".jsonl.gz")
+        fnew = root / "results/eval" / fold.name
+        if not fnew.is_file():
+            continue
+        before = [r for r in load([fold], new) if r.world_id in test]
+        after = [r for r in load([fnew], new) if r.world_id in test]
+        for row in sorted({r.row for r in before} & {r.row for r in after}):
+            recs = [dataclasses.replace(r, label=f"{row} (trained on {new})") for r in after if r.row == row]
+            recs += [dataclasses.replace(r, label=f"{row} (trained on {old})") for r in before if r.row == row]
+            was = _policies(r for r in before if r.row == row)
+            now = _policies(r for r in after if r.row == row)
+            for p in paired_rows(recs, f"{row} (trained on {new})", f"{row} (trained on {old})"):
+                runs = p.pop("runs_per_world")
+                p["runs_per_world"] = {"old": runs["baseline"], "new": runs["method"]}
+                rows.append({
+                    "file": name, "row": row, "policy_old": _versions(was),
+                    "policy_new": _versions(now), **p,
+                })  # fmt: skip
+    return rows
+
+
+def retrained_markdown(rows: list[dict[str, Any]], old: str, new: str) -> list[str]:
+    if not rows:
+        return []
+    lines = [
+        f"**Each policy trained again on the {new} robot against its predecessor trained on "
+        f"{old}**, both on the {new} robot (A = trained on {new}, B = trained on {old}; paired "
+        "per test world as above)",
+        "",
+        "| Method | m/s | n | runs old → new | score old → new | score Δ [95 % CI] | p "
+        "| success (%) old → new | success Δ (points) [95 % CI] | p | time Δ (s) [95 % CI] |",
+        "|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|",
+    ]
+    for r in rows:
+        s, c = r["score"], r["success_pct"]
+        cells = [
+            r["row"], f"{r['max_speed']:.1f}", str(r["n_worlds"]),
+            " → ".join(runs_text(r["runs_per_world"][k]) for k in ("old", "new")),
+            f"{s['mean_baseline']:.4f} → {s['mean_method']:.4f}", delta_cell(s, 4),
+            p_text(s["p_sign_flip"], r["resamples"]),
+            f"{c['mean_baseline']:.2f} → {c['mean_method']:.2f}", delta_cell(c, 2),
+            p_text(c["p_sign_flip"], r["resamples"]), delta_cell(r["time_s"], 2),
+        ]  # fmt: skip
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"Runs: results/eval/{old}-trained/ (trained on {old}) and results/eval/.", ""]
+    return lines
+
+
 def markdown(rows: list[dict[str, Any]], skipped: list[str], old: str, new: str) -> str:
     lines = [
         f"**Each method on the {new} robot against itself on the {old} robot** (A = {new}, "
@@ -180,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     if old == new:
         ap.error(f"--old and --new are the same plant {old!r}")
     rows, skipped = changes(old, new)
-    text = markdown(rows, skipped, old, new)
+    again = retrained(old, new)
+    text = "\n".join([markdown(rows, skipped, old, new), *retrained_markdown(again, old, new)])
     if args.out is None:
         sys.stdout.write(text)
         return 0
@@ -188,7 +247,10 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(Path(f"{args.out}.md"), text)
     write_result(
         Path(f"{args.out}.json"),
-        {"benchmark": "plant_change", "old": old, "new": new, "rows": rows, "skipped": skipped},
+        {
+            "benchmark": "plant_change", "old": old, "new": new, "rows": rows,
+            "skipped": skipped, "retrained": again,
+        },  # fmt: skip
     )
     print(text)
     return 0

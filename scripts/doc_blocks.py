@@ -543,11 +543,24 @@ def plant_change(root: Path, rel: str = "results/tables/plant_change_barn.json")
                      f"{runs['old'][0]} → {runs['new'][0]}"))  # fmt: skip
     head = (f"method (on {d['new']} against {d['old']})", "score", "success",
             "runs per world")  # fmt: skip
-    return "\n\n".join([
-        table(head, rows, "lllr"),
+    parts = [table(head, rows, "lllr")]
+    again: dict[str, list[dict[str, Any]]] = {}
+    for r in d.get("retrained", []):
+        again.setdefault(r["row"], []).append(r)
+    if again:
+        parts.append(table(
+            (f"trained again on {d['new']} (against its predecessor, both on {d['new']})",
+             "score", "success", "runs per world"),
+            [(row, moved(g, "score"), moved(g, "success_pct"),
+              f"{g[0]['runs_per_world']['old'][0]} → {g[0]['runs_per_world']['new'][0]}")
+             for row, g in again.items()],
+            "lllr",
+        ))  # fmt: skip
+    parts.append(
         "Beyond noise: the 95 % interval of the paired difference on one side of zero "
-        f"(the table above). {source(rel)}",
-    ])  # fmt: skip
+        f"(the tables of the source). {source(rel)}"
+    )
+    return "\n\n".join(parts)
 
 
 @generator("failures")

@@ -131,3 +131,11 @@ def test_plant_change_keeps_a_retrained_policys_predecessor_apart(tmp_path: Path
     assert skipped == []
     assert {(r["file"], r["row"]) for r in rows} == {("barn-v1-trained/adp-unc", "ADP-Unc")}
     assert rows[0]["success_pct"]["mean_diff"] == pytest.approx(-25.0)
+    # and the retrained policy against its predecessor, both on the new robot
+    again = plant_change.retrained("barn-v1", "barn", tmp_path)
+    assert {(r["file"], r["row"]) for r in again} == {("adp-unc", "ADP-Unc")}
+    assert again[0]["success_pct"]["mean_diff"] == pytest.approx(25.0)
+    assert again[0]["time_s"]["mean_diff"] < 0  # faster on the world both finish
+    assert (again[0]["policy_old"], again[0]["policy_new"]) == ("v3", "v7")
+    text = "\n".join(plant_change.retrained_markdown(again, "barn-v1", "barn"))
+    assert "| ADP-Unc | 1.5 | 4 | 1 → 1 |" in text

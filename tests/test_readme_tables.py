@@ -372,3 +372,9 @@ def test_the_plant_change_summary_names_only_the_moves_beyond_noise(tmp_path: Pa
         "| DDP | within noise | within noise | 4 → 2 |",
         "| ADP | higher at 2.0 m/s | lower at 1.0 m/s | 4 → 2 |",
     ]
+    again = [row("adp-unc", "ADP-Unc", 2.0, (0.01, 0.02), (0.5, 2.0))]
+    (tmp_path / rel).write_text(
+        json.dumps({"old": "barn-v1", "new": "barn", "rows": rows, "retrained": again})
+    )
+    block = doc_blocks.plant_change(tmp_path)
+    assert "| ADP-Unc | higher at 2.0 m/s | higher at 2.0 m/s | 4 → 2 |" in block
