@@ -159,18 +159,23 @@ def retrained_markdown(rows: list[dict[str, Any]], old: str, new: str) -> list[s
         "|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|",
     ]
     for r in rows:
-        s, c = r["score"], r["success_pct"]
-        cells = [
-            r["row"], f"{r['max_speed']:.1f}", str(r["n_worlds"]),
-            " → ".join(runs_text(r["runs_per_world"][k]) for k in ("old", "new")),
-            f"{s['mean_baseline']:.4f} → {s['mean_method']:.4f}", delta_cell(s, 4),
-            p_text(s["p_sign_flip"], r["resamples"]),
-            f"{c['mean_baseline']:.2f} → {c['mean_method']:.2f}", delta_cell(c, 2),
-            p_text(c["p_sign_flip"], r["resamples"]), delta_cell(r["time_s"], 2),
-        ]  # fmt: skip
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join([r["row"], *_paired_cells(r)]) + " |")
     lines += ["", f"Runs: results/eval/{old}-trained/ (trained on {old}) and results/eval/.", ""]
     return lines
+
+
+def _paired_cells(r: dict[str, Any]) -> list[str]:
+    """A row's cells from the speed on: speed, worlds, runs old → new, then score, success and
+    time, each old → new with its difference, interval and p."""
+    s, c = r["score"], r["success_pct"]
+    return [
+        f"{r['max_speed']:.1f}", str(r["n_worlds"]),
+        " → ".join(runs_text(r["runs_per_world"][k]) for k in ("old", "new")),
+        f"{s['mean_baseline']:.4f} → {s['mean_method']:.4f}", delta_cell(s, 4),
+        p_text(s["p_sign_flip"], r["resamples"]),
+        f"{c['mean_baseline']:.2f} → {c['mean_method']:.2f}", delta_cell(c, 2),
+        p_text(c["p_sign_flip"], r["resamples"]), delta_cell(r["time_s"], 2),
+    ]  # fmt: skip
 
 
 def markdown(rows: list[dict[str, Any]], skipped: list[str], old: str, new: str) -> str:
@@ -185,27 +190,7 @@ def markdown(rows: list[dict[str, Any]], skipped: list[str], old: str, new: str)
         "|:--|:--|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|",
     ]
     for r in rows:
-        s, c = r["score"], r["success_pct"]
-        lines.append(
-            "| "
-            + " | ".join(
-                [
-                    r["row"],
-                    r["file"],
-                    f"{r['max_speed']:.1f}",
-                    str(r["n_worlds"]),
-                    " → ".join(runs_text(r["runs_per_world"][k]) for k in ("old", "new")),
-                    f"{s['mean_baseline']:.4f} → {s['mean_method']:.4f}",
-                    delta_cell(s, 4),
-                    p_text(s["p_sign_flip"], r["resamples"]),
-                    f"{c['mean_baseline']:.2f} → {c['mean_method']:.2f}",
-                    delta_cell(c, 2),
-                    p_text(c["p_sign_flip"], r["resamples"]),
-                    delta_cell(r["time_s"], 2),
-                ]
-            )
-            + " |"
-        )
+        lines.append("| " + " | ".join([r["row"], r["file"], *_paired_cells(r)]) + " |")
     if not rows:
         lines.append("| no method has runs on both robots yet |" + " |" * 11)
     lines.append("")
