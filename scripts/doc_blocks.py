@@ -536,10 +536,14 @@ def plant_change(root: Path, rel: str = "results/tables/plant_change_barn.json")
         groups.setdefault((r["file"], r["row"]), []).append(r)
     order = sorted(groups, key=lambda k: (not k[0].startswith("baselines"), k[0], k[1]))
     rows = []
+    names = [k[1] for k in order]
     for key in order:
         g = groups[key]
         runs = g[0]["runs_per_world"]
-        rows.append((key[1], moved(g, "score"), moved(g, "success_pct"),
+        # a method in more than one file (a policy trained on the ideal plant beside its
+        # namesake): named with its file
+        label = key[1] if names.count(key[1]) == 1 else f"{key[1]} (`{key[0]}`)"
+        rows.append((label, moved(g, "score"), moved(g, "success_pct"),
                      f"{runs['old'][0]} → {runs['new'][0]}"))  # fmt: skip
     head = (f"method (on {d['new']} against {d['old']})", "score", "success",
             "runs per world")  # fmt: skip
