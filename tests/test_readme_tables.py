@@ -378,3 +378,10 @@ def test_the_plant_change_summary_names_only_the_moves_beyond_noise(tmp_path: Pa
     )
     block = doc_blocks.plant_change(tmp_path)
     assert "| ADP-Unc | higher at 2.0 m/s | higher at 2.0 m/s | 4 → 2 |" in block
+    # a method in two files (an ideal-plant policy beside its namesake) is named with its file
+    rows.append(row("ideal/adp", "ADP", 1.0, (-0.01, 0.01), (-1.0, 1.0)))
+    (tmp_path / rel).write_text(json.dumps({"old": "barn-v1", "new": "barn", "rows": rows}))
+    block = doc_blocks.plant_change(tmp_path)
+    assert "| ADP (`adp`) | higher at 2.0 m/s | lower at 1.0 m/s | 4 → 2 |" in block
+    assert "| ADP (`ideal/adp`) | within noise | within noise | 4 → 2 |" in block
+    assert "| DDP | within noise |" in block
