@@ -169,7 +169,9 @@ def test_no_committed_result_names_a_machines_directories() -> None:
 
 def test_every_script_result_json_records_how_it_was_made() -> None:
     """results/bench and results/tables (the scripts' outputs) and the published policies'
-    budgets carry a provenance block; the older ones say that theirs was not recorded."""
+    budgets carry a provenance block; the older ones say that theirs was not recorded.  An
+    ``adp`` command's own output kept there (``kind`` ``adp.*``, as ``adp failures`` writes)
+    records its sources instead, as ``adp compare``'s comparisons do."""
     files = [
         *(REPO / "results" / "bench").glob("*.json"),
         *(REPO / "results" / "tables").glob("*.json"),
@@ -178,7 +180,11 @@ def test_every_script_result_json_records_how_it_was_made() -> None:
     ]  # fmt: skip
     assert files
     for path in files:
-        prov = json.loads(path.read_text()).get("provenance")
+        doc = json.loads(path.read_text())
+        if str(doc.get("kind", "")).startswith("adp."):
+            assert doc.get("sources"), path
+            continue
+        prov = doc.get("provenance")
         assert isinstance(prov, dict), path
         if prov.get("recorded") is False:
             assert re.fullmatch(r"[0-9a-f]{40}", prov["committed_in"]), path
