@@ -22,8 +22,6 @@ prints the Markdown.
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 import statistics
 import sys
 from pathlib import Path
@@ -63,20 +61,28 @@ def _ddp_dt_first(cfg: Any) -> float:
 
 
 def _decisions(path: Path) -> list[dict[str, Any]]:
+    """The trace's decisions (adp.evaluation.adaptation.read_rows) as the fields used here."""
+    from adp.errors import AdpError
+    from adp.evaluation.adaptation import read_rows
+
     try:
-        with gzip.open(path, "rt", encoding="utf-8") as f:
-            rows = [json.loads(line) for line in f if line.strip()]
-    except (OSError, ValueError) as exc:
+        rows = read_rows(path)
+    except (OSError, AdpError) as exc:
         raise BoundsError(f"{path}: cannot read the adaptation trace: {exc}") from None
+    out = []
     for i, r in enumerate(rows):
-        if not isinstance(r.get("params"), list) or len(r["params"]) != len(ACTIONS):
+        d = r.decision
+        if len(d.params) != len(ACTIONS):
             raise BoundsError(
-                f"{path}, line {i + 1}: params {r.get('params')!r} is not the four schedule "
+                f"{path}, line {i + 1}: params {list(d.params)!r} is not the four schedule "
                 f"actions {', '.join(ACTIONS)}"
             )
-        if r.get("outcome") is None or r.get("max_speed") is None:
-            raise BoundsError(f"{path}, line {i + 1}: no outcome or max_speed")
-    return rows
+        out.append({
+            "world_id": r.world_id, "max_speed": r.max_speed, "seed": r.seed,
+            "outcome": r.outcome, "step": d.step, "free": d.free, "params": list(d.params),
+            "dt_first": d.dt_first,
+        })  # fmt: skip
+    return out
 
 
 def summary(rows: list[dict[str, Any]], ranges: dict[str, tuple[float, float]]) -> dict[str, Any]:
