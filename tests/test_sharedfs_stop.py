@@ -73,9 +73,10 @@ def test_a_job_at_its_time_limit_after_stop_does_not_requeue(views, tmp_path: Pa
     env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM")}
     env.update(PATH=f"{bin_dir}:{env['PATH']}", SLURM_JOB_ID="41")
     # slurmd runs a batch script from its copy in the node's local spool, not from the shared
-    # file system: bash reads its script as it goes, and a read through the FUSE view once held
-    # the shell past a 90 s guard without the trapped signal being handled.  The job's record,
-    # STOP and control files stay on node B's view.
+    # file system.  Once, with the script run from the FUSE view, the shell went past a 90 s
+    # guard without handling the trapped signal; bash reads its script as it goes, so a read
+    # through the view is the likely cause, not a shown one.  The job's record, STOP and
+    # control files stay on node B's view.
     spool = tmp_path / "spool"
     spool.mkdir()
     local = spool / "job41.sbatch"
