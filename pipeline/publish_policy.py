@@ -10,7 +10,9 @@ writes
 - ``NAME.json``: the training budget, counted from ``RUN/metrics/learner.jsonl``: transitions,
   updates, episodes, wall time (the learner's metrics lines from first to last, leaving out the
   gaps of more than ``--gap`` seconds between sessions of a resumed run, which are counted as
-  sessions), cores, actors, learner threads and device;
+  sessions), cores, actors, learner threads and device, and the config changes of its resumed
+  sessions (``RUN/config-history.jsonl``: learner threads, budget) with the update count at
+  which each took effect;
 - ``NAME_curves.png`` / ``NAME_curves.json`` and ``NAME_heldout.jsonl.gz``: ``adp curves``
   with every archived checkpoint evaluated noise-free on 12 fixed training worlds
   (``HELDOUT_IDS``, spread over the split's difficulty order) at 1.5 and 2.0 m/s (resumable:
@@ -26,6 +28,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +82,41 @@ def budget(run: Path, gap: float, version: int | None = None) -> dict:
     }
 
 
+def config_changes(run: Path) -> list[dict[str, Any]]:
+    """The run's resumable config changes (``RUN/config-history.jsonl``), each with the
+    learner's update count when it took effect (its first metrics line after the change).
+
+    A torn last line is a change that never reached config.yaml and is left out."""
+    path = run / "config-history.jsonl"
+    if not path.exists():
+        return []
+    lines = path.read_text().splitlines()
+    rows = []
+    for n, text in enumerate(lines, 1):
+        try:
+            rows.append(json.loads(text))
+        except json.JSONDecodeError:
+            if n < len(lines):
+                raise SystemExit(f"{path}:{n}: not JSON") from None
+    metrics = []
+    for text in (run / "metrics" / "learner.jsonl").read_text().splitlines():
+        try:
+            m = json.loads(text)
+        except json.JSONDecodeError:
+            continue  # budget() has checked the file; only its torn last line is skipped
+        if "t" in m and "updates" in m:
+            metrics.append((float(m["t"]), int(m["updates"])))
+    out = []
+    for r in rows:
+        after = next((u for t, u in metrics if t >= float(r["unix"])), None)
+        out.append({
+            "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(float(r["unix"]))),
+            "at_updates": after,
+            "changes": list(r["changes"]),
+        })  # fmt: skip
+    return out
+
+
 def _in_repo(path: Path) -> str:
     """`path` relative to the repository when it is inside it, else absolute."""
     full = path.resolve()
@@ -130,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
         "cores_note": "of the machine that published it (the one that trained it here)",
         "actors": cfg.local.actors,
         "learner_threads": cfg.learner.threads,
+        "config_changes": config_changes(run),
         "learner_device": device,
         "training_worlds": f"{worlds}, max speeds "
         + ", ".join(f"{s:.1f}" for s in cfg.actors.max_speeds)

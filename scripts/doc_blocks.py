@@ -463,6 +463,21 @@ def _policy_files(root: Path) -> list[str]:
     return [p.relative_to(root).as_posix() for p in found if not p.name.endswith("_curves.json")]
 
 
+def _threads(d: dict[str, Any]) -> str:
+    """A policy's learner threads: "1, 2 from 51,298 updates" when a resumed session changed
+    them (its config_changes), else the one count."""
+    parts = []
+    for c in d.get("config_changes", []):
+        for change in c["changes"]:
+            found = re.fullmatch(r"learner\.threads: (\S+) -> (\S+)", change)
+            if found:
+                if not parts:
+                    parts.append(found[1])
+                at = c.get("at_updates")
+                parts.append(found[2] + ("" if at is None else f" from {at:,} updates"))
+    return ", ".join(parts) if parts else str(d.get("learner_threads", ""))
+
+
 @generator("budgets")
 def budgets(root: Path) -> str:
     rows = []
@@ -471,7 +486,7 @@ def budgets(root: Path) -> str:
         rows.append((f"`{d['policy']}`", d["method"], d.get("plant", "ideal"),
                      d.get("action_mode", ""), f(d["updates"], 0), f(d["transitions"], 0),
                      f(d["episodes"], 0), f(d["wall_s"] / 60, 1), d.get("sessions", "–"),
-                     d.get("actors", ""), d.get("learner_threads", "")))  # fmt: skip
+                     d.get("actors", ""), _threads(d)))  # fmt: skip
     head = ("policy", "method", "trained on", "action mode", "updates", "transitions",
             "episodes", "wall min", "sessions", "actors", "learner threads")  # fmt: skip
     return table(head, rows, "llllrrrrrrr") + (

@@ -76,7 +76,7 @@ def test_publish_writes_the_policy_its_config_and_budget(tmp_path, monkeypatch) 
     assert info["method"] == "DWA-ADP" and info["checkpoint_version"] == 5
     assert info["sessions"] == 2 and info["updates"] == 400
     assert info["plant"] == "barn" and info["learner_device"] == "cpu"
-    assert "source configs/debug.yaml" in info["config"]
+    assert "source configs/debug.yaml" in info["config"] and info["config_changes"] == []
     assert not list(out.glob("*.tmp"))
     # A failure leaves what was published as it was.
     (run / "checkpoints" / "latest.json").write_text(json.dumps({"file": "policy-000004.pt"}))
@@ -84,6 +84,31 @@ def test_publish_writes_the_policy_its_config_and_budget(tmp_path, monkeypatch) 
     with pytest.raises(Exception, match="policy-000004.pt"):
         publish_policy.main([str(run), "dbg", "DWA-ADP", "--source", "x", "--skip-curves"])
     assert (out / "dbg.json").read_text() == before
+
+
+def test_a_resumed_sessions_config_change_is_published_with_its_update_count(tmp_path) -> None:
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import doc_blocks
+
+    run = tmp_path / "run"
+    _fake_run(run, gap=300.0)
+    assert publish_policy.config_changes(run) == []
+    # The learner's metrics stop at t = 1040 (200 updates) and go on at t = 1340 (300 at its
+    # first checkpoint line, 1350); a session resumed at t = 1100 with two learner threads,
+    # and a torn last line.
+    change = {"unix": 1100.0, "from": "a", "to": "b",
+              "changes": ["learner.threads: 1 -> 2", "local.budget: 2h -> 150m"]}  # fmt: skip
+    (run / "config-history.jsonl").write_text(json.dumps(change) + '\n{"unix": 12')
+    (got,) = publish_policy.config_changes(run)
+    assert got == {"utc": "1970-01-01T00:18:20Z", "at_updates": 300,
+                   "changes": ["learner.threads: 1 -> 2", "local.budget: 2h -> 150m"]}  # fmt: skip
+    assert doc_blocks._threads({"learner_threads": 2, "config_changes": [got]}) == (
+        "1, 2 from 300 updates"
+    )
+    assert doc_blocks._threads({"learner_threads": 1, "config_changes": []}) == "1"
+    (run / "config-history.jsonl").write_text("not json\n" + json.dumps(change) + "\n")
+    with pytest.raises(SystemExit, match="config-history.jsonl:1: not JSON"):
+        publish_policy.config_changes(run)
 
 
 def test_held_out_runs_of_another_run_are_refused(tmp_path, monkeypatch) -> None:
