@@ -466,7 +466,7 @@ def _policy_files(root: Path) -> list[str]:
 def _threads(d: dict[str, Any]) -> str:
     """A policy's learner threads: "1, 2 from 51,298 updates" when a resumed session changed
     them (its config_changes), else the one count."""
-    parts = []
+    parts: list[str] = []
     for c in d.get("config_changes", []):
         for change in c["changes"]:
             found = re.fullmatch(r"learner\.threads: (\S+) -> (\S+)", change)
