@@ -182,7 +182,9 @@ def register_local(subparsers: Subparsers) -> None:
         description=(
             "The local debug mode: starts `adp learner` and `adp actor` as subprocesses with the "
             "same commands and run-directory layout a SLURM run uses, shows a status line, and "
-            "stops everything cleanly on Ctrl-C or when the budget is spent."
+            "stops everything cleanly on Ctrl-C, SIGTERM or SIGHUP (exit 128 + the signal's "
+            "number) or when the budget is spent (exit 0). A run started in the background "
+            "(where a shell ignores Ctrl-C) is stopped with kill, its default SIGTERM."
         ),
     )
     p.add_argument(

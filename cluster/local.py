@@ -4,9 +4,12 @@ One learner and the actors run as subprocesses with the same command lines and t
 directory a SLURM run uses (``cluster.render.learner_command`` / ``actor_command``); this module
 only starts them, shows a status line, and stops them.  It never imports actors/ or learner/.
 
-Stopping (budget spent, Ctrl-C, or a process failing): the STOP file is written so that
-nothing restarts, every process gets SIGTERM (the learner saves its state and publishes,
-actors drop the episode in flight), and after a grace period SIGKILL.
+Stopping (budget spent, Ctrl-C, SIGTERM or SIGHUP, or a process failing): the STOP file is
+written so that nothing restarts, every process gets SIGTERM (the learner saves its state and
+publishes, actors drop the episode in flight), and after a grace period SIGKILL.  SIGTERM is
+the way to stop a run started in the background: a non-interactive shell starts a background
+job with SIGINT ignored, and the children run in their own sessions, so without it ``kill`` of
+``adp local`` would leave its learner and actors running.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -29,6 +33,46 @@ from cluster.render import ACTOR_ID, actor_command, learner_command
 
 GRACE_S = 30.0
 """Seconds the processes get to exit after SIGTERM before they are killed."""
+
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+"""Signals that stop a local run as Ctrl-C does, where they have their default action (one
+ignored on purpose, as by ``nohup``, stays ignored)."""
+
+
+class StopSignal(Exception):
+    """A stop signal reached ``adp local``; raised from its handler in the main loop."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _StopHandler:
+    """The stop signals' handler for one ``run_local``: raises StopSignal in the main loop,
+    and nothing once the stop has begun (a second signal must not cut the stop short; it is
+    bounded by GRACE_S)."""
+
+    def __init__(self) -> None:
+        self.stopping = False
+        self.old: dict[int, object] = {}
+
+    def __call__(self, signum: int, _frame: object) -> None:
+        if not self.stopping:
+            self.stopping = True
+            raise StopSignal(signum)
+
+    def install(self) -> None:
+        """Where a stop signal has its default action; signal handlers can be set only in the
+        main thread (a caller's other thread keeps the defaults)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in STOP_SIGNALS:
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                self.old[sig] = signal.signal(sig, self)
+
+    def restore(self) -> None:
+        for sig, handler in self.old.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
 
 
 @dataclass
@@ -157,9 +201,11 @@ def run_local(
     )
     t0 = time.monotonic()
     rc = 0
-    run.start()
+    handler = _StopHandler()
+    handler.install()
     last = 0.0
     try:
+        run.start()
         while True:
             elapsed = time.monotonic() - t0
             bad = run.failed()
@@ -183,9 +229,16 @@ def run_local(
     except KeyboardInterrupt:
         out.write("\nadp local: interrupted; stopping\n")
         rc = 130
+    except StopSignal as e:
+        out.write(f"\nadp local: {e} received; stopping\n")
+        rc = 128 + e.signum
     finally:
-        out.write("\nadp local: stopping the learner and actors\n")
-        run.stop(out)
+        handler.stopping = True
+        try:
+            out.write("\nadp local: stopping the learner and actors\n")
+            run.stop(out)
+        finally:
+            handler.restore()
     s = run.refresh()
     out.write(s.line(time.monotonic() - t0, seconds) + "\n")
     latest = read_latest(rd.checkpoints_dir)

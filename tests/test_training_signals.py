@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from adp.checkpoints import read_latest
 from adp.config import load_config
 from adp.rundir import RunDir
 from learner.state import IngestState
@@ -256,3 +257,64 @@ def test_eval_with_a_stop_already_requested_starts_nothing(
     assert run_eval(plan, tmp_path / "r.jsonl", stop=StopRequest("SIGUSR1"), stream=err) == []
     assert "stopped by SIGUSR1" in err.getvalue() and "2 runs left" in err.getvalue()
     assert {s: signal.getsignal(s) for s in before} == before  # handlers restored
+
+
+def _ignoring(*signals: signal.Signals) -> Callable[[], None]:
+    """A preexec_fn: the child starts with these signals ignored, as a shell leaves them."""
+
+    def preexec() -> None:
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN)
+
+    return preexec
+
+
+@pytest.mark.slow
+def test_adp_local_started_in_the_background_stops_cleanly_on_sigterm(
+    tmp_path: Path, generated_worlds: Path
+) -> None:
+    # A non-interactive shell starts `adp local ... &` with SIGINT ignored (no Ctrl-C), `nohup`
+    # with SIGHUP ignored too: SIGTERM must stop it as Ctrl-C does, learner and actor included
+    # (they run in their own sessions, so nothing else reaches them), and an ignored SIGHUP
+    # must stay ignored.
+    run = tmp_path / "run"
+    args = [*ADP, "local", "--config", str(REPO / "configs/debug.yaml"), "--run-dir", str(run),
+            "--budget", "10m", "--actors", "1", *SMALL, f"run.worlds={generated_worlds}",
+            "run.world_ids=[0, 1]"]  # fmt: skip
+    p = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=_ignoring(signal.SIGINT, signal.SIGHUP),
+    )
+    rd = RunDir(run)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and p.poll() is None:
+        if rd.heartbeat_path(0).exists() and read_latest(rd.checkpoints_dir) is not None:
+            break
+        time.sleep(0.1)
+    else:
+        p.kill()
+        pytest.fail(f"the run did not start within 2 minutes: {p.communicate()[1]}")
+    kids = [int(k) for k in Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()]
+    try:
+        assert len(kids) == 2  # the learner and the actor
+        p.send_signal(signal.SIGHUP)
+        time.sleep(1.0)
+        assert p.poll() is None and not rd.stop_path.exists()
+        p.send_signal(signal.SIGTERM)
+        p.send_signal(signal.SIGTERM)  # a second one does not cut the stop short
+        _, err = p.communicate(timeout=90)
+        assert p.returncode == 128 + signal.SIGTERM, err
+        assert "SIGTERM received; stopping" in err and "checkpoints in" in err
+        assert rd.stop_path.exists()
+        assert not [k for k in kids if Path(f"/proc/{k}").exists()], "a child outlived adp local"
+        assert json.loads(rd.heartbeat_path(0).read_text())["state"] == "stopped"
+        assert IngestState.load(rd.learner_state_dir) is not None
+    finally:
+        for k in kids:  # a failed test leaves no orphan running
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(k, signal.SIGKILL)
+        if p.poll() is None:
+            p.kill()
