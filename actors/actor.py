@@ -118,6 +118,9 @@ class Actor:
         self.read_failures = 0
         self.last_read_error: str | None = None
         self.stopping = False
+        self._hold_stop = False
+        """Set while an episode's writer is made: a stop signal then is held back (_held)."""
+        self._held: int | None = None
         self._wake: DirWatcher | None = None
         """Wakes wait_for_newer when latest.json is replaced (made on its first call)."""
 
@@ -253,23 +256,17 @@ class Actor:
         names: tuple[str, ...] = ("dt", "checks") if mode == "fixed" else ("T", "N", "p", "alpha")
         if mode == "unconstrained":
             names = ()
-        writer = EpisodeWriter(
-            self.rd.episode_path(self.actor_id, index),
-            obs_dim=self.obs_dim,
-            act_dim=self.act_dim,
-            config_hash=self.config_hash,
-            actor_id=self.actor_id,
-            world_id=world_id,
-            policy_version=policy.version,
-            episode_index=index,
-            seed=seed,
-            schedule_params=names,
-            max_knots=64,
-            foxglove=cfg.transport.foxglove,
-            compression=cfg.transport.compression,
-            laser_offset_x=self.env.laser_x,
-        )
+        # A stop signal while the writer is made is held back: raised between the temporary
+        # file's creation and the try below (at the constructor's return, or at open's inside
+        # it), it would leave that file behind.  It is raised at the top of the try instead.
+        self._hold_stop = True
+        try:
+            writer = self._writer(index, world_id, policy.version, seed, names)
+        except BaseException:
+            self._hold_stop = False
+            raise
         try:  # from here a stop signal discards the temporary file the writer opened
+            self._release_stop()
             self.episode = index + 1  # never reuse an index, even if this episode is discarded
             self._beat("running", policy_version=policy.version)
             obs, info = env.reset(
@@ -328,6 +325,34 @@ class Actor:
         )
         self._beat("running", policy_version=policy.version)
 
+    def _writer(
+        self, index: int, world_id: int, version: int, seed: int, names: tuple[str, ...]
+    ) -> EpisodeWriter:
+        cfg = self.cfg
+        return EpisodeWriter(
+            self.rd.episode_path(self.actor_id, index),
+            obs_dim=self.obs_dim,
+            act_dim=self.act_dim,
+            config_hash=self.config_hash,
+            actor_id=self.actor_id,
+            world_id=world_id,
+            policy_version=version,
+            episode_index=index,
+            seed=seed,
+            schedule_params=names,
+            max_knots=64,
+            foxglove=cfg.transport.foxglove,
+            compression=cfg.transport.compression,
+            laser_offset_x=self.env.laser_x,
+        )
+
+    def _release_stop(self) -> None:
+        """End run_episode's hold of the stop signals; one held back is raised now."""
+        self._hold_stop = False
+        held, self._held = self._held, None
+        if held is not None:
+            raise Stop(signal.Signals(held).name)
+
     # --- bookkeeping ------------------------------------------------------------------------
     def _beat(self, state: str, **changes: Any) -> None:
         stats = sharedfs.read_stats()
@@ -348,6 +373,9 @@ class Actor:
             if self.stopping:
                 return
             self.stopping = True
+            if self._hold_stop:  # making an episode's writer: raised in run_episode's try
+                self._held = signum
+                return
             raise Stop(signal.Signals(signum).name)
 
         for s in STOP_SIGNALS:

@@ -318,3 +318,31 @@ def test_adp_local_started_in_the_background_stops_cleanly_on_sigterm(
                 os.kill(k, signal.SIGKILL)
         if p.poll() is None:
             p.kill()
+
+
+@pytest.mark.slow
+def test_actor_signal_as_its_writer_is_made_leaves_no_temporary_file(
+    tmp_path: Path, generated_worlds: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The stop signal lands right after the episode's temporary file is made, before the
+    # block that discards it on a stop (a loaded machine's timing, made certain here).
+    import actors.actor as actor_module
+    from actors.actor import STOP_SIGNALS, Actor
+    from adp.transport import EpisodeWriter
+
+    class SignalledWriter(EpisodeWriter):
+        def __init__(self, *args: object, **kwargs: object) -> None:
+            super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+            assert self.temp_path.exists()
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(actor_module, "EpisodeWriter", SignalledWriter)
+    saved = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    rd = make_run(tmp_path, generated_worlds)
+    try:
+        assert Actor(rd.path, 0).run() == 0
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+    assert list(rd.actor_transitions_dir(0).iterdir()) == []
+    assert json.loads(rd.heartbeat_path(0).read_text())["state"] == "stopped"
