@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,6 +26,31 @@ def _shared_fs_policy() -> Iterator[None]:
 
     yield
     sharedfs.configure(sharedfs.RetryPolicy())
+
+
+def _ignored_or_blocked() -> set[signal.Signals]:
+    """The job signals (slurm_cluster.JOB_SIGNALS) ignored or blocked in this thread: every
+    process a test starts inherits them, and a job shell cannot trap them."""
+    from slurm_cluster import JOB_SIGNALS
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    return {s for s in JOB_SIGNALS if s in blocked or signal.getsignal(s) is signal.SIG_IGN}
+
+
+@pytest.fixture(autouse=True)
+def _job_signals_left_as_found() -> Iterator[None]:
+    """A test that leaves a job signal ignored or blocked in this process fails, and the
+    signal is put back to its default, unblocked, for the tests after it."""
+    before = _ignored_or_blocked()
+    yield
+    left = _ignored_or_blocked() - before
+    if left:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, left)
+        for s in left:
+            if signal.getsignal(s) is signal.SIG_IGN:
+                signal.signal(s, signal.SIG_DFL)
+        names = ", ".join(sorted(s.name for s in left))
+        pytest.fail(f"the test left {names} ignored or blocked in the test process")
 
 
 @pytest.fixture(scope="session")

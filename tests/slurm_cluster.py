@@ -683,6 +683,38 @@ def running_cluster(root: str | Path) -> Iterator[SlurmCluster]:
         cluster.stop()
 
 
+JOB_SIGNALS = (signal.SIGTERM, signal.SIGHUP, signal.SIGUSR1, signal.SIGUSR2)
+"""The signals SLURM and the job scripts send.  A process inherits its starter's ignored and
+blocked signals, and a shell cannot trap a signal that was ignored or blocked when it started:
+its trap then never runs, and a job shell waits for its processes for ever."""
+
+
+def as_slurmstepd_starts_it() -> None:
+    """A ``preexec_fn`` for a job script run without SLURM: the job signals at their default
+    action and unblocked, as slurmstepd starts a batch script, whatever the test process (the
+    tests before) made of them (conftest's guard names a test that leaves one so)."""
+    for s in JOB_SIGNALS:
+        signal.signal(s, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, JOB_SIGNALS)
+
+
+def signal_state(pid: int) -> str:
+    """The blocked, ignored and caught signal masks of a process, from /proc."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError as exc:
+        return f"unreadable ({exc})"
+    return "; ".join(x for x in lines if x.startswith(("SigBlk", "SigIgn", "SigCgt")))
+
+
+def catches(pid: int, sig: signal.Signals) -> bool:
+    """Whether the process has a handler (a shell: a trap) for the signal, from /proc."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    return False
+
+
 def probe(out_dir: Path, mode: str) -> int:
     """A stand-in job process for the tests of the job scripts' signal handling.
 

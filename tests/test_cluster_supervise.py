@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from slurm_cluster import wait_until
+from slurm_cluster import as_slurmstepd_starts_it, wait_until
 
 from adp.config import Config, load_config
 from adp.rundir import RunDir
@@ -63,6 +63,7 @@ def start(script: Path, tmp_path: Path, **env: str) -> subprocess.Popen[str]:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=as_slurmstepd_starts_it,  # its signals as slurmstepd leaves them
     )
     _started.append(proc)
     return proc

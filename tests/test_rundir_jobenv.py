@@ -178,10 +178,19 @@ def test_a_block_puts_a_handler_other_than_the_default_back(
 
     monkeypatch.setattr(jobenv, "_EXITING_IGNORES", True)
     mine = lambda signum, frame: None  # noqa: E731
-    old = signal.signal(signal.SIGUSR2, mine)
+    # The block leaves the other stop signals ignored, as in the adp program: this test process
+    # gets them all back (ignored, they were inherited by every later test's job shell, which
+    # then could not trap SIGUSR1 and waited for ever: conftest's guard).
+    saved = {s: signal.getsignal(s) for s in jobenv.STOP_SIGNALS}
+    signal.signal(signal.SIGUSR2, mine)
     try:
         with jobenv.stop_signals_noted():
             assert signal.getsignal(signal.SIGUSR2) is not mine
         assert signal.getsignal(signal.SIGUSR2) is mine
+        was = saved[signal.SIGUSR1]
+        assert signal.getsignal(signal.SIGUSR1) is (
+            signal.SIG_IGN if was is signal.SIG_DFL else was
+        )
     finally:
-        signal.signal(signal.SIGUSR2, old)
+        for s, handler in saved.items():
+            signal.signal(s, handler)

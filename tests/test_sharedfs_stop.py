@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 from nfsviews import NfsView
+from slurm_cluster import as_slurmstepd_starts_it, catches, signal_state
 
 from adp.config import load_config
 from adp.rundir import RunDir
@@ -73,23 +74,26 @@ def test_a_job_at_its_time_limit_after_stop_does_not_requeue(views, tmp_path: Pa
     env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM")}
     env.update(PATH=f"{bin_dir}:{env['PATH']}", SLURM_JOB_ID="41")
     # slurmd runs a batch script from its copy in the node's local spool, not from the shared
-    # file system.  Once, with the script run from the FUSE view, the shell went past a 90 s
-    # guard without handling the trapped signal; bash reads its script as it goes, so a read
-    # through the view is the likely cause, not a shown one.  The job's record, STOP and
-    # control files stay on node B's view.
+    # file system; the job's record, STOP and control files stay on node B's view.
     spool = tmp_path / "spool"
     spool.mkdir()
     local = spool / "job41.sbatch"
     shutil.copyfile(script, local)
+    # slurmstepd also starts it with the job signals at their default action and unblocked
+    # (slurm_cluster.as_slurmstepd_starts_it).  Twice the shell hung here, its trap never run:
+    # an earlier test on the same pytest worker had left SIGUSR1 ignored in it, and a shell
+    # cannot trap a signal ignored when it started.
     proc = subprocess.Popen(
         ["bash", str(local)], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=as_slurmstepd_starts_it,
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 20
         while not (out / "learner.log").exists():
             assert time.monotonic() < deadline, "the probe did not start"
             time.sleep(0.05)
+        assert catches(proc.pid, signal.SIGUSR1), signal_state(proc.pid)
         assert not run_b.stop_path.exists()  # node B caches "no STOP"
         RunDir(a / "run").request_stop()  # the learner's node stops the run
         assert not run_b.stop_path.exists(), "node B still sees no STOP file"
@@ -101,7 +105,8 @@ def test_a_job_at_its_time_limit_after_stop_does_not_requeue(views, tmp_path: Pa
         except subprocess.TimeoutExpired as hung:
             probe = (out / "learner.log").read_text()
             raise AssertionError(f"the job shell did not exit; its stderr: {hung.stderr!r}; "
-                                 f"the probe's log: {probe!r}") from None  # fmt: skip
+                                 f"the probe's log: {probe!r}; the shell's signals: "
+                                 f"{signal_state(proc.pid)}") from None  # fmt: skip
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
