@@ -92,18 +92,21 @@ def atomic_open(
 def _atomic_open(path: Path, mode: str, overwrite: bool, durable: bool) -> Iterator[IO[Any]]:
     tmp = temp_path(path)
     kwargs = {"encoding": "utf-8", "newline": ""} if mode == "w" else {}
-    # "x": never write through a temp name that somehow exists already.
-    with open(tmp, mode.replace("w", "x"), **kwargs) as handle:  # type: ignore[call-overload]
-        try:
+    try:
+        # "x": never write through a temp name that somehow exists already.
+        handle = open(tmp, mode.replace("w", "x"), **kwargs)  # type: ignore[call-overload]  # noqa: SIM115
+    except FileExistsError:
+        raise  # not ours to remove
+    except BaseException:
+        # A signal handler's exception at open's return: the file exists, unreferenced.
+        tmp.unlink(missing_ok=True)
+        raise
+    try:
+        with handle:
             yield handle
             handle.flush()
             if durable:
                 os.fsync(handle.fileno())
-        except BaseException:
-            handle.close()
-            tmp.unlink(missing_ok=True)
-            raise
-    try:
         if overwrite:
             os.replace(tmp, path)
         else:

@@ -12,6 +12,7 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from adp.fileio import (
@@ -173,3 +174,44 @@ def test_non_durable_write_is_still_atomic(tmp_path: Path) -> None:
     atomic_write_json(target, {"state": "running"}, durable=False)
     atomic_write_json(target, {"state": "idle"}, durable=False)
     assert read_json(target) == {"state": "idle"} and os.listdir(tmp_path) == ["actor-001.json"]
+
+
+class _Interrupt(BaseException):
+    """What a signal handler raises (the actor's Stop, KeyboardInterrupt)."""
+
+
+def _open_then_interrupt(real_open):  # type: ignore[no-untyped-def]
+    """``open`` as a signal handler run at its return makes it: the file exists, then raises."""
+
+    def opener(*args, **kwargs):  # type: ignore[no-untyped-def]
+        real_open(*args, **kwargs).close()
+        raise _Interrupt
+
+    return opener
+
+
+def test_a_signal_at_opens_return_leaves_no_temporary_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import builtins
+
+    import adp.fileio as fileio
+
+    monkeypatch.setattr(fileio, "open", _open_then_interrupt(builtins.open), raising=False)
+    with pytest.raises(_Interrupt):
+        atomic_write_bytes(tmp_path / "a.json", b"{}")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_episode_writer_interrupted_at_opens_return_leaves_no_temporary_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import builtins
+
+    import adp.transport.writer as writer
+    from adp.transport.synthetic import synthetic_episode, write_synthetic
+
+    monkeypatch.setattr(writer, "open", _open_then_interrupt(builtins.open), raising=False)
+    with pytest.raises(_Interrupt):
+        write_synthetic(tmp_path / "ep-000000.mcap", synthetic_episode(np.random.default_rng(0), 5))
+    assert list(tmp_path.iterdir()) == []

@@ -152,8 +152,15 @@ class EpisodeWriter:
         self._last_t_ns = 0
 
         self.temp_path.parent.mkdir(parents=True, exist_ok=True)
-        # "x": never write through a temporary name that somehow exists already.
-        self._file = open(self.temp_path, "xb")  # noqa: SIM115 - closed in close/abort
+        try:
+            # "x": never write through a temporary name that somehow exists already.
+            self._file = open(self.temp_path, "xb")  # noqa: SIM115 - closed in close/abort
+        except FileExistsError:
+            raise  # not ours to remove
+        except BaseException:
+            # A signal handler's exception at open's return: the file exists, unreferenced.
+            self.temp_path.unlink(missing_ok=True)
+            raise
         try:
             self._mcap = Writer(
                 self._file, compression=_COMPRESSION[compression], enable_data_crcs=True
