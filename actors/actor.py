@@ -263,11 +263,11 @@ class Actor:
         try:
             writer = self._writer(index, world_id, policy.version, seed, names)
         except BaseException:
-            self._hold_stop = False
+            self._hold_stop, self._held = False, None  # stopping already, if one was held
             raise
         try:  # from here a stop signal discards the temporary file the writer opened
-            self._release_stop()
             self.episode = index + 1  # never reuse an index, even if this episode is discarded
+            self._release_stop()
             self._beat("running", policy_version=policy.version)
             obs, info = env.reset(
                 seed=seed,

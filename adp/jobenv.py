@@ -17,6 +17,7 @@ import threading
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 
 def _int(name: str, text: str) -> int:
@@ -150,9 +151,16 @@ def stop_signals_handled(handler: Callable[[int], None]) -> Iterator[None]:
         yield
     finally:
         for s, h in old.items():
-            if _EXITING_IGNORES and h in (signal.SIG_DFL, None):
-                h = signal.SIG_IGN
-            signal.signal(s, h)
+            signal.signal(s, handler_to_restore(h))
+
+
+def handler_to_restore(handler: Any) -> Any:
+    """The handler to put back after a command's block of handled signals: ``handler``, except
+    that in the ``adp`` program a default action becomes ignoring the signal
+    (:func:`exit_ignoring_stop_signals`)."""
+    if _EXITING_IGNORES and handler in (signal.SIG_DFL, None):
+        return signal.SIG_IGN
+    return handler
 
 
 @contextmanager

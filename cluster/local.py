@@ -14,6 +14,7 @@ job with SIGINT ignored, and the children run in their own sessions, so without 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -27,6 +28,7 @@ from typing import TextIO
 
 from adp.checkpoints import read_latest
 from adp.config.schema import Config
+from adp.jobenv import handler_to_restore
 from adp.rundir import RunDir
 from adp.runstate import LEARNER_METRICS, MetricsFollower
 from cluster.render import ACTOR_ID, actor_command, learner_command
@@ -40,7 +42,7 @@ ignored on purpose, as by ``nohup``, stays ignored)."""
 
 
 class StopSignal(Exception):
-    """A stop signal reached ``adp local``; raised from its handler in the main loop."""
+    """A stop signal reached ``adp local``; raised from its handler where the main thread is."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
@@ -48,18 +50,43 @@ class StopSignal(Exception):
 
 
 class _StopHandler:
-    """The stop signals' handler for one ``run_local``: raises StopSignal in the main loop,
-    and nothing once the stop has begun (a second signal must not cut the stop short; it is
-    bounded by GRACE_S)."""
+    """The stop signals' handler for one ``run_local``: raises StopSignal where the main thread
+    is, holds it back while ``holding`` (a child being started: raised at the Popen's return
+    or before it, the process would run on unsupervised) until :meth:`release`, and does
+    nothing once the stop has begun (a second signal must not cut the stop short; it is bounded
+    by GRACE_S)."""
 
     def __init__(self) -> None:
         self.stopping = False
+        self.holding = False
+        self.held: int | None = None
         self.old: dict[int, object] = {}
 
     def __call__(self, signum: int, _frame: object) -> None:
-        if not self.stopping:
-            self.stopping = True
-            raise StopSignal(signum)
+        if self.stopping or self.held is not None:
+            return
+        if self.holding:
+            self.held = signum
+            return
+        self.begin_stop()
+        raise StopSignal(signum)
+
+    def begin_stop(self) -> None:
+        """From now on every stop signal, and Ctrl-C (SIGINT with Python's default handler),
+        is ignored until :meth:`restore`: the stop is bounded by GRACE_S."""
+        if self.stopping:
+            return
+        self.stopping = True
+        if threading.current_thread() is threading.main_thread():
+            if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+                self.old[signal.SIGINT] = signal.signal(signal.SIGINT, self)
+
+    def release(self) -> None:
+        """End the hold; a signal held back is raised now."""
+        self.holding = False
+        if self.held is not None and not self.stopping:
+            self.begin_stop()
+            raise StopSignal(self.held)
 
     def install(self) -> None:
         """Where a stop signal has its default action; signal handlers can be set only in the
@@ -71,8 +98,18 @@ class _StopHandler:
                 self.old[sig] = signal.signal(sig, self)
 
     def restore(self) -> None:
+        """The handlers found, except that in the ``adp`` program, which is exiting, a default
+        action becomes ignoring the signal (adp.jobenv.handler_to_restore)."""
         for sig, handler in self.old.items():
-            signal.signal(sig, handler)  # type: ignore[arg-type]
+            signal.signal(sig, handler_to_restore(handler))
+
+
+def _say(out: TextIO, text: str) -> None:
+    """Write to the terminal or log, best effort: in the stop path a hung-up terminal (EIO) or
+    a closed pipe (a `| tee` killed with the job) must not keep the processes from stopping."""
+    with contextlib.suppress(OSError, ValueError):
+        out.write(text)
+        out.flush()
 
 
 @dataclass
@@ -176,9 +213,9 @@ class LocalRun:
             try:
                 p.popen.wait(timeout=left)
             except subprocess.TimeoutExpired:
-                out.write(f"adp local: {p.name} did not stop within {GRACE_S:.0f} s; killing it\n")
                 p.popen.kill()
                 p.popen.wait()
+                _say(out, f"adp local: {p.name} did not stop within {GRACE_S:.0f} s; killed it\n")
 
 
 def run_local(
@@ -202,52 +239,64 @@ def run_local(
     t0 = time.monotonic()
     rc = 0
     handler = _StopHandler()
-    handler.install()
     last = 0.0
     try:
-        run.start()
-        while True:
-            elapsed = time.monotonic() - t0
-            bad = run.failed()
-            if bad is not None:
-                out.write(
-                    f"\nadp local: {bad.name} failed (exit {bad.popen.returncode}); see {bad.log}\n"
-                )
-                _tail(bad.log, out)
-                rc = 1
-                break
-            if elapsed >= seconds or run.all_exited():
-                if run.all_exited():
-                    out.write("\nadp local: the run is over (the learner's stop criterion)\n")
-                break
-            if time.monotonic() - last >= cfg.local.status_refresh:
-                last = time.monotonic()
-                line = run.refresh().line(elapsed, seconds)
-                out.write(("\r" + line) if tty else (line + "\n"))
-                out.flush()
-            time.sleep(0.2)
-    except KeyboardInterrupt:
-        out.write("\nadp local: interrupted; stopping\n")
-        rc = 130
-    except StopSignal as e:
-        out.write(f"\nadp local: {e} received; stopping\n")
-        rc = 128 + e.signum
-    finally:
-        handler.stopping = True
         try:
-            out.write("\nadp local: stopping the learner and actors\n")
-            run.stop(out)
+            handler.holding = True  # until every process is in run.procs, where the stop is
+            handler.install()
+            run.start()
+            handler.release()
+            while True:
+                elapsed = time.monotonic() - t0
+                bad = run.failed()
+                if bad is not None:
+                    out.write(
+                        f"\nadp local: {bad.name} failed (exit {bad.popen.returncode}); "
+                        f"see {bad.log}\n"
+                    )
+                    _tail(bad.log, out)
+                    rc = 1
+                    break
+                if elapsed >= seconds or run.all_exited():
+                    if run.all_exited():
+                        out.write("\nadp local: the run is over (the learner's stop criterion)\n")
+                    break
+                if time.monotonic() - last >= cfg.local.status_refresh:
+                    last = time.monotonic()
+                    line = run.refresh().line(elapsed, seconds)
+                    out.write(("\r" + line) if tty else (line + "\n"))
+                    out.flush()
+                time.sleep(0.2)
+        except KeyboardInterrupt:
+            handler.begin_stop()
+            rc = 130
+            _say(out, "\nadp local: interrupted; stopping\n")
+        except StopSignal as e:
+            handler.begin_stop()
+            rc = 128 + e.signum
+            _say(out, f"\nadp local: {e} received; stopping\n")
         finally:
-            handler.restore()
-    s = run.refresh()
-    out.write(s.line(time.monotonic() - t0, seconds) + "\n")
+            handler.begin_stop()
+            run.stop(out)  # before any write: the terminal may be gone
+            _say(out, "\nadp local: stopped the learner and actors\n")
+        return _summary(rd, run, out, rc, time.monotonic() - t0, seconds)
+    finally:
+        handler.restore()
+
+
+def _summary(
+    rd: RunDir, run: LocalRun, out: TextIO, rc: int, elapsed: float, seconds: float
+) -> int:
+    """The last status line and where the checkpoints are; the exit code."""
+    _say(out, run.refresh().line(elapsed, seconds) + "\n")
     latest = read_latest(rd.checkpoints_dir)
     if latest is None:
-        out.write(f"adp local: no checkpoint was published; logs in {rd.logs_dir}\n")
+        _say(out, f"adp local: no checkpoint was published; logs in {rd.logs_dir}\n")
         return rc or 1
-    out.write(
+    _say(
+        out,
         f"adp local: checkpoints in {rd.checkpoints_dir} (latest: {latest['file']}, "
-        f"version {latest['version']})\n"
+        f"version {latest['version']})\n",
     )
     return rc
 

@@ -708,11 +708,14 @@ def signal_state(pid: int) -> str:
 
 
 def catches(pid: int, sig: signal.Signals) -> bool:
-    """Whether the process has a handler (a shell: a trap) for the signal, from /proc."""
+    """Whether the process has a handler (a shell: a trap) for the signal and does not block
+    it, from /proc."""
+    masks = {}
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("SigCgt:"):
-            return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
-    return False
+        key, _, value = line.partition(":")
+        if key in ("SigCgt", "SigBlk"):
+            masks[key] = bool(int(value.strip(), 16) >> (sig - 1) & 1)
+    return masks.get("SigCgt", False) and not masks.get("SigBlk", True)
 
 
 def probe(out_dir: Path, mode: str) -> int:

@@ -189,7 +189,7 @@ def test_a_block_puts_a_handler_other_than_the_default_back(
         assert signal.getsignal(signal.SIGUSR2) is mine
         was = saved[signal.SIGUSR1]
         assert signal.getsignal(signal.SIGUSR1) is (
-            signal.SIG_IGN if was is signal.SIG_DFL else was
+            signal.SIG_IGN if was in (signal.SIG_DFL, None) else was
         )
     finally:
         for s, handler in saved.items():

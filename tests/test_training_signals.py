@@ -259,6 +259,14 @@ def test_eval_with_a_stop_already_requested_starts_nothing(
     assert {s: signal.getsignal(s) for s in before} == before  # handlers restored
 
 
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid`` (none once it is gone)."""
+    try:
+        return [int(k) for k in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
 def _ignoring(*signals: signal.Signals) -> Callable[[], None]:
     """A preexec_fn: the child starts with these signals ignored, as a shell leaves them."""
 
@@ -289,35 +297,37 @@ def test_adp_local_started_in_the_background_stops_cleanly_on_sigterm(
         preexec_fn=_ignoring(signal.SIGINT, signal.SIGHUP),
     )
     rd = RunDir(run)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and p.poll() is None:
-        if rd.heartbeat_path(0).exists() and read_latest(rd.checkpoints_dir) is not None:
-            break
-        time.sleep(0.1)
-    else:
-        p.kill()
-        pytest.fail(f"the run did not start within 2 minutes: {p.communicate()[1]}")
-    kids = [int(k) for k in Path(f"/proc/{p.pid}/task/{p.pid}/children").read_text().split()]
+    kids: list[int] = []
     try:
+        deadline = time.monotonic() + 120
+        while not (rd.heartbeat_path(0).exists() and read_latest(rd.checkpoints_dir)):
+            assert p.poll() is None and time.monotonic() < deadline, "the run did not start"
+            time.sleep(0.1)
+        kids = _children(p.pid)
         assert len(kids) == 2  # the learner and the actor
         p.send_signal(signal.SIGHUP)
         time.sleep(1.0)
         assert p.poll() is None and not rd.stop_path.exists()
         p.send_signal(signal.SIGTERM)
-        p.send_signal(signal.SIGTERM)  # a second one does not cut the stop short
+        deadline = time.monotonic() + 30
+        while not rd.stop_path.exists():  # the stop has begun: a second signal lands in it
+            assert time.monotonic() < deadline, "no STOP file 30 s after SIGTERM"
+            time.sleep(0.01)
+        p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=90)
         assert p.returncode == 128 + signal.SIGTERM, err
         assert "SIGTERM received; stopping" in err and "checkpoints in" in err
-        assert rd.stop_path.exists()
         assert not [k for k in kids if Path(f"/proc/{k}").exists()], "a child outlived adp local"
         assert json.loads(rd.heartbeat_path(0).read_text())["state"] == "stopped"
         assert IngestState.load(rd.learner_state_dir) is not None
     finally:
+        if p.poll() is None:
+            kids = kids or _children(p.pid)
+            p.kill()
+            p.wait()
         for k in kids:  # a failed test leaves no orphan running
             with contextlib.suppress(ProcessLookupError):
                 os.kill(k, signal.SIGKILL)
-        if p.poll() is None:
-            p.kill()
 
 
 @pytest.mark.slow
