@@ -356,3 +356,70 @@ def test_actor_signal_as_its_writer_is_made_leaves_no_temporary_file(
             signal.signal(s, handler)
     assert list(rd.actor_transitions_dir(0).iterdir()) == []
     assert json.loads(rd.heartbeat_path(0).read_text())["state"] == "stopped"
+
+
+class _LostTerminal:
+    """A stderr whose writes fail once the terminal has gone (EIO), as after a hang-up."""
+
+    def __init__(self) -> None:
+        self.gone = False
+        self.text: list[str] = []
+
+    def isatty(self) -> bool:
+        return False
+
+    def write(self, text: str) -> int:
+        if self.gone:
+            raise OSError(5, "Input/output error")
+        self.text.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        if self.gone:
+            raise OSError(5, "Input/output error")
+
+
+def test_adp_local_stops_its_processes_when_the_terminal_is_gone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # SIGHUP because the terminal hung up: the writes of the stop path fail, and the learner
+    # and actors (their own sessions: nothing else reaches them) must still be stopped.
+    import cluster.local as local
+
+    out = _LostTerminal()
+    stopped: list[bool] = []
+
+    class Run:
+        def __init__(self, rd: RunDir, actors: int) -> None:
+            self.procs: list[object] = []
+
+        def start(self) -> None:
+            out.gone = True  # the terminal hangs up
+            os.kill(os.getpid(), signal.SIGHUP)  # held back until every process is started
+            self.procs.append("learner")
+
+        def failed(self) -> None:
+            return None
+
+        def all_exited(self) -> bool:
+            return False
+
+        def refresh(self) -> local.LocalStatus:
+            return local.LocalStatus()
+
+        def stop(self, _out: object) -> None:
+            stopped.append(bool(self.procs))
+
+    monkeypatch.setattr(local, "LocalRun", Run)
+    saved = {s: signal.signal(s, signal.SIG_DFL) for s in local.STOP_SIGNALS}
+    try:
+        cfg = load_config(REPO / "configs" / "debug.yaml")
+        rc = local.run_local(cfg, tmp_path / "run", budget=600.0, out=out)  # type: ignore[arg-type]
+        after = {s: signal.getsignal(s) for s in local.STOP_SIGNALS}
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+    assert stopped == [True]  # once, with the process started before the signal was raised
+    assert out.text and not any("stopp" in t for t in out.text)  # said after the terminal went
+    assert rc == 128 + signal.SIGHUP
+    assert after == {s: signal.SIG_DFL for s in local.STOP_SIGNALS}  # put back (a library call)
